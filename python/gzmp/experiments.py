@@ -1,4 +1,5 @@
-"""The paper's experiments that run on the generator alone: Figs. 2 and 3 (section II).
+"""The paper's experiments: the patterns of section II (Figs. 2 and 3) and the closed-loop
+walks of section III (Figs. 5–10, :mod:`gzmp.walking`).
 
 ``reproduce_patterns`` builds the paper's walk (0.85 s single + 0.15 s double support,
 0.15 m stride, two steps of preview, Q_e = I, R = 10⁻⁶ I, λ_H = 10), generates the
@@ -21,7 +22,7 @@ from gzmp import plotting
 from gzmp._gzmp import Generator, Trajectory, __version__
 from gzmp.footsteps import FootstepPlan
 
-__all__ = ["PatternSettings", "reproduce_patterns"]
+__all__ = ["PatternSettings", "reproduce", "reproduce_patterns", "run"]
 
 
 @dataclass(frozen=True)
@@ -147,3 +148,97 @@ def _predicted_momentum(s: PatternSettings, out: pathlib.Path, results: dict[str
         "pattern_ham_max": float(np.abs(planned.pattern.ham).max()),
         "seconds": elapsed,
     }
+
+
+def run(name: str, **overrides: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One closed-loop walking experiment of :data:`gzmp.walking.EXPERIMENTS` (``table_cart``,
+    ``general``, ``general_random``, ``table_cart_predicted``, ``general_predicted``,
+    ``general_predicted_random``, ``table_cart_feedback``) with field ``overrides``; returns
+    ``(log, metrics)``. See :func:`gzmp.walking.run`."""
+    from gzmp import walking
+
+    return walking.run(name, **overrides)
+
+
+_FIGURES = {
+    "table_cart": "Figs. 5–6",
+    "general": "Figs. 7–8",
+    "general_random": "Figs. 9–10",
+}
+
+
+def _save_log(log: dict[str, Any], path: pathlib.Path) -> None:
+    arrays = {k: np.asarray(v) for k, v in log.items() if isinstance(v, np.ndarray)}
+    arrays["fell_at"] = np.asarray(np.nan if log["fell_at"] is None else log["fell_at"])
+    arrays["settings_json"] = np.asarray(json.dumps(log["settings"]))
+    np.savez_compressed(path, **arrays)
+
+
+def _summary_table(walks: dict[str, Any]) -> str:
+    head = (
+        "| experiment | ZMP err RMS [mm] | p99 x / y [mm] | max x / y [mm] | support margin min "
+        "[mm] | COM err RMS [mm] | tilt max [°] | peak abs H | fell | real-time × |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    rows = []
+    for name, m in walks.items():
+        p99, mx = m["zmp_error_p99_m"], m["zmp_error_max_m"]
+        fell = f"at {m['fell_at_s']:.2f} s" if m["fell"] else "no"
+        rows.append(
+            f"| {name} | {1e3 * m['zmp_error_rms_m']:.2f} | {1e3 * p99[0]:.1f} / {1e3 * p99[1]:.1f} "
+            f"| {1e3 * mx[0]:.1f} / {1e3 * mx[1]:.1f} | {1e3 * m['support_margin_min_m']:.1f} "
+            f"| {1e3 * m['com_error_rms_m']:.3f} | {m['pelvis_tilt_max_deg']:.2f} "
+            f"| {m['ham_max']:.3f} | {fell} | {m['real_time_factor']:.1f} |"
+        )
+    return head + "\n".join(rows) + "\n"
+
+
+def reproduce(
+    out: str | pathlib.Path = "results",
+    *,
+    only: str | None = None,
+    seed: int | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Everything ``gzmp reproduce`` does: the patterns (Figs. 2–3, unless ``only`` names one
+    walk) and the walking experiments; writes ``NAME.npz`` logs, PNG figures,
+    ``results.json`` and ``summary.md`` into ``out``."""
+    from gzmp import walking
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if only is not None and only not in walking.EXPERIMENTS:
+        from gzmp.errors import InvalidArgumentError
+
+        raise InvalidArgumentError(
+            f"unknown experiment {only!r}; known: {', '.join(walking.EXPERIMENTS)}"
+        )
+    if only is None:
+        results = reproduce_patterns(out)
+    else:
+        results = {"gzmp_version": __version__, "figures": []}
+    results["walking"] = {}
+    names = [only] if only else list(walking.EXPERIMENTS)
+    overrides = {} if seed is None else {"seed": int(seed)}
+    for name in names:
+        log, m = walking.run(name, progress=progress, **overrides)
+        exp = walking.EXPERIMENTS[name]
+        plan = exp.plan()
+        label = f"{name} ({_FIGURES[name]})" if name in _FIGURES else name
+        figs = [
+            plotting.plot_walk(log, out / f"walk_{name}.png", f"Closed-loop walk: {label}"),
+            plotting.plot_walk_footprints(
+                plan, log, out / f"footprints_{name}.png", f"Footprints: {label}"
+            ),
+        ]
+        results["figures"].extend(str(f) for f in figs)
+        _save_log(log, out / f"{name}.npz")
+        m["settings"] = log["settings"]
+        results["walking"][name] = m
+    summary = (
+        f"# gzmp {__version__}: closed-loop walks of biped12 (measured ZMP vs reference)\n\n"
+        + _summary_table(results["walking"])
+    )
+    (out / "summary.md").write_text(summary)
+    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    return results

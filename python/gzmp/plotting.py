@@ -32,6 +32,8 @@ from numpy.typing import NDArray
 
 __all__ = [
     "plot_footprints",
+    "plot_walk",
+    "plot_walk_footprints",
     "plot_general_pattern",
     "plot_predicted_momentum",
     "plot_table_cart_pattern",
@@ -311,4 +313,83 @@ def plot_predicted_momentum(
         ax.set_ylabel(f"ZMP offset {_AXES[j]} [mm]")
         ax.set_title(f"ZMP shift of the predicted HAM, {_AXES[j]}")
     _finish(fig, axes, title or "Angular momentum predicted from the walking plan")
+    return _save(fig, path, dpi)
+
+
+def plot_walk(
+    log: Any,
+    path: str | os.PathLike[str],
+    title: str,
+    *,
+    every: int = 5,
+    dpi: int = 110,
+) -> pathlib.Path:
+    """Time series of a closed-loop walk (the paper's Figs. 5, 7, 9): desired vs measured
+    ZMP, their difference, COM reference vs actual, HAM target vs actual, x and y.
+
+    ``log`` is the mapping ``gzmp.walking.run`` returns (``t (N,)``, ``zmp``, ``zmp_ref``,
+    ``com``, ``com_ref``, ``ham``, ``ham_ref``, ``external_force``); every ``every``-th sample
+    is drawn. The push / disturbance, when present, is shaded.
+    """
+    t = np.asarray(log["t"])[::every]
+    sl = slice(None, None, every)
+    fig = Figure(figsize=(12.0, 10.5), layout="constrained")
+    axes = fig.subplots(4, 2, sharex=True)
+    pushed = np.linalg.norm(np.asarray(log["external_force"])[sl, :2], axis=1) > 0
+    for j in range(2):
+        ax = axes[0, j]
+        ax.plot(t, log["zmp"][sl, j], color="tab:red", linewidth=0.8, label="ZMP (measured)")
+        ax.plot(t, log["zmp_ref"][sl, j], **_ZMP_REF)
+        ax.set_ylabel(f"ZMP {_AXES[j]} [m]")
+        ax = axes[1, j]
+        error_mm = 1e3 * (log["zmp"][sl, j] - log["zmp_ref"][sl, j])
+        ax.plot(t, error_mm, color="tab:red", linewidth=0.7, label="measured - desired")
+        ax.axhline(0.0, color="gray", linewidth=0.6)
+        ax.set_ylabel(f"ZMP error {_AXES[j]} [mm]")
+        ax = axes[2, j]
+        ax.plot(t, log["com_ref"][sl, j], **{**_ZMP_REF, "label": "COM reference"})
+        ax.plot(t, log["com"][sl, j], **_COM)
+        ax.set_ylabel(f"COM {_AXES[j]} [m]")
+        ax = axes[3, j]
+        ax.plot(t, log["ham_ref"][sl, j], **{**_ZMP_REF, "label": "HAM target"})
+        ax.plot(t, log["ham"][sl, j], color="tab:green", linewidth=1.0, label="HAM (measured)")
+        ax.set_ylabel(f"H_{_AXES[j]} [kg m²/s]")
+        for ax in axes[:, j]:
+            if pushed.any():
+                ax.fill_between(
+                    t, 0, 1, where=pushed, transform=ax.get_xaxis_transform(),
+                    color="gold", alpha=0.25, linewidth=0, label="disturbance",
+                )  # fmt: skip
+    _finish(fig, axes, title)
+    return _save(fig, path, dpi)
+
+
+def plot_walk_footprints(
+    plan: Any,
+    log: Any,
+    path: str | os.PathLike[str],
+    title: str,
+    *,
+    dpi: int = 120,
+) -> pathlib.Path:
+    """Top view of a closed-loop walk (the paper's Figs. 6, 8, 10): footprints, ZMP
+    reference, measured ZMP and COM paths."""
+    fig = Figure(figsize=(11.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    handles: list[Any] = _draw_feet(ax, plan)
+    (line,) = ax.plot(*np.asarray(log["zmp_ref"]).T, **_ZMP_REF)
+    handles.append(line)
+    (line,) = ax.plot(
+        *np.asarray(log["zmp"]).T, color="tab:red", linewidth=0.6, label="ZMP (measured)"
+    )
+    handles.append(line)
+    (line,) = ax.plot(*np.asarray(log["com"])[:, :2].T, **_COM)
+    handles.append(line)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, linewidth=0.4, alpha=0.6)
+    ax.legend(handles=handles, loc="best", fontsize="small")
+    ax.set_title(title)
     return _save(fig, path, dpi)

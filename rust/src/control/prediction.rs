@@ -208,6 +208,32 @@ pub fn solve_stance(
     unreachable!("the loop returns")
 }
 
+/// A starting guess for [`solve_stance`]: the base 0.1 m above `com`, knees bent (joints whose
+/// name contains "knee" at 0.6 rad, hip and ankle pitch at −0.3): a straight knee is a singular
+/// configuration for the Newton iteration.
+pub fn bent_knee_guess(model: &Model, com: V3) -> Vec<f64> {
+    let mut q = crate::dynamics::configuration::neutral(model);
+    if model.floating_base() {
+        q[0] = com.x;
+        q[1] = com.y;
+        q[2] = com.z + 0.1;
+    }
+    for b in &model.bodies {
+        let name = b.joint_name.as_str();
+        let value = if name.contains("knee") {
+            0.6
+        } else if name.contains("hip_pitch") || name.contains("ankle_pitch") {
+            -0.3
+        } else {
+            continue;
+        };
+        if b.kind.nq() == 1 {
+            q[b.idx_q] = value;
+        }
+    }
+    q
+}
+
 fn check_model(model: &Model) -> Result<()> {
     if !model.floating_base() {
         return Err(invalid!("the prediction needs a floating-base model"));

@@ -401,6 +401,12 @@ impl Generator {
         Ok(Self { gains, online })
     }
 
+    /// A generator on already computed gains, its online state at rest.
+    pub fn from_gains(gains: Arc<PreviewGains>) -> Self {
+        let online = OnlineState::new(&gains);
+        Self { gains, online }
+    }
+
     /// The gains.
     pub fn gains(&self) -> &Arc<PreviewGains> {
         &self.gains

@@ -127,6 +127,11 @@ pub struct PyGenerator {
 }
 
 impl PyGenerator {
+    /// The shared gains (for the closed loop, which steps its own online state).
+    pub(crate) fn shared_gains(&self) -> Arc<PreviewGains> {
+        self.gains.clone()
+    }
+
     fn online(&self) -> MutexGuard<'_, OnlineState> {
         self.online.lock().unwrap_or_else(|e| e.into_inner())
     }

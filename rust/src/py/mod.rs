@@ -8,6 +8,7 @@ mod model;
 mod prediction;
 mod simulator;
 mod trajectory;
+mod walk;
 
 use pyo3::prelude::*;
 
@@ -23,5 +24,7 @@ fn _gzmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyModel>()?;
     m.add_class::<simulator::PySimulator>()?;
     m.add_function(wrap_pyfunction!(prediction::py_predict_momentum, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::py_walk, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::py_controller_defaults, m)?)?;
     Ok(())
 }

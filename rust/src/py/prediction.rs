@@ -8,7 +8,6 @@ use super::errors::{guarded_detached, invalid};
 use super::generator::array;
 use super::model::PyModel;
 use crate::control::{predict_momentum, PlanPose, StanceTasks};
-use crate::dynamics::configuration::neutral;
 use crate::dynamics::kinematics::axis_rotation;
 use crate::dynamics::spatial::{Se3, V3};
 
@@ -92,30 +91,10 @@ pub fn py_predict_momentum<'py>(
     };
     let guess = match q_guess.filter(|o| !o.is_none()) {
         Some(g) => column(py, g, "q_guess", None, 1)?,
-        None => {
-            // Start above the first COM sample with the knees bent (a straight knee is a
-            // singular configuration for the Newton iteration).
-            let mut q = neutral(&m);
-            if n > 0 {
-                q[0] = com[0];
-                q[1] = com[1];
-                q[2] = com[2] + 0.1;
-            }
-            for b in &m.bodies {
-                let name = b.joint_name.as_str();
-                let value = if name.contains("knee") {
-                    0.6
-                } else if name.contains("hip_pitch") || name.contains("ankle_pitch") {
-                    -0.3
-                } else {
-                    continue;
-                };
-                if b.kind.nq() == 1 {
-                    q[b.idx_q] = value;
-                }
-            }
-            q
-        }
+        None => crate::control::prediction::bent_knee_guess(
+            &m,
+            if n > 0 { V3::new(com[0], com[1], com[2]) } else { V3::new(0.0, 0.0, 0.3) },
+        ),
     };
     let plan: Vec<PlanPose> = (0..n)
         .map(|k| PlanPose {

@@ -47,7 +47,7 @@ impl PySimulator {
     /// Locks the simulation. A step holds the lock with the GIL released, so a thread that
     /// finds it taken waits without holding the GIL (else the stepping thread could never
     /// take the GIL back).
-    fn lock(&self, py: Python<'_>) -> MutexGuard<'_, Simulator> {
+    pub(crate) fn lock(&self, py: Python<'_>) -> MutexGuard<'_, Simulator> {
         loop {
             match self.sim.try_lock() {
                 Ok(guard) => return guard,

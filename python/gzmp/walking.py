@@ -1,0 +1,279 @@
+"""The paper's walking experiments (section III, Figs. 5–10) on the 12-dof biped.
+
+Each experiment is a :class:`WalkExperiment`: which generator, whether the legs' angular
+momentum is predicted from the plan (:mod:`gzmp.prediction`) and previewed as the known ZMP
+offset, whether the HAM is tracked, the measured-ZMP feedback, and the disturbance. The closed
+loop (generator → pattern controller → rapier simulator) runs in Rust (``gzmp._gzmp.walk``);
+this module builds the plan, calls it, and summarizes the log.
+
+Settings are the paper's — 0.85 s single + 0.15 s double support, 0.15 m stride, two steps of
+preview, Q_e = I, R = 10⁻⁶ I, λ_H = 10 — except the COM height: biped12's legs (0.16 m thigh and
+shank) cannot reach 0.15 m strides at the paper's 0.30 m, so every walk uses 0.27 m
+(``docs/biped12.md``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gzmp._gzmp import Generator, Model, Simulator, controller_defaults, walk
+from gzmp.errors import InvalidArgumentError
+from gzmp.footsteps import FootstepPlan
+
+__all__ = [
+    "EXPERIMENTS",
+    "WalkExperiment",
+    "metrics",
+    "run",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class WalkExperiment:
+    """One closed-loop walk. Every field can be overridden in :func:`run`."""
+
+    name: str
+    generator: str = "table_cart"  # "table_cart" or "general"
+    predicted: bool = False  # preview the legs' predicted momentum as the ZMP offset
+    track_ham: bool = False  # HAM task on (target: generated HAM + predicted HAM)
+    feedback: str = "off"  # measured-ZMP feedback: "off", "raw" (the paper), "filtered"
+    cutoff: float = 20.0  # [Hz] low-pass of the "filtered" feedback
+    single_support_only: bool = True  # "filtered": feed back in single support only
+    push: float = 0.0  # [N] horizontal push (+x) at the hip ...
+    push_start: float = 2.5  # [s] ... from
+    push_end: float = 2.8  # [s] ... to
+    random_amplitude: float = 0.0  # [N] footnote 4's random disturbance (0: none)
+    disturbance_period: float = 0.005  # [s] its resampling period (the generator's)
+    disturbance_probability: float = 0.5
+    seed: int = 0
+    n_steps: int = 9
+    com_height: float = 0.27  # [m]
+    dt: float = 0.005  # [s] generator period
+    q_e: float = 1.0
+    r: float = 1e-6
+    lambda_h: float = 10.0
+    preview_time: float = 2.0  # [s]
+    sim_dt: float = 1e-3  # [s] simulator and controller period
+    sim_iterations: int = 1  # rapier solver iterations (4 gives the same ZMP to 0.1 mm)
+    controller: dict[str, Any] = field(default_factory=dict)  # overrides of controller_defaults()
+
+    def plan(self) -> FootstepPlan:
+        """The footstep plan."""
+        return FootstepPlan(n_steps=self.n_steps)
+
+
+EXPERIMENTS: dict[str, WalkExperiment] = {
+    e.name: e
+    for e in (
+        WalkExperiment("table_cart"),
+        WalkExperiment("general", generator="general", track_ham=True, feedback="raw", push=5.0),
+        WalkExperiment(
+            "general_random",
+            generator="general",
+            track_ham=True,
+            feedback="raw",
+            random_amplitude=8.0,
+        ),
+        WalkExperiment("table_cart_predicted", predicted=True),
+        WalkExperiment(
+            "general_predicted", generator="general", predicted=True, track_ham=True, push=5.0
+        ),
+        WalkExperiment(
+            "general_predicted_random",
+            generator="general",
+            predicted=True,
+            track_ham=True,
+            random_amplitude=8.0,
+        ),
+        WalkExperiment("table_cart_feedback", feedback="raw"),
+    )
+}
+"""The experiments of ``gzmp reproduce``; paper Figs. 5–6 (``table_cart``), 7–8 (``general``),
+9–10 (``general_random``); the others separate what the momentum prediction and the feedback
+contribute (``shared/notes/walking.md``)."""
+
+
+def _experiment(name: str, overrides: dict[str, Any]) -> WalkExperiment:
+    if name not in EXPERIMENTS:
+        raise InvalidArgumentError(
+            f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}"
+        )
+    known = {f.name for f in dataclasses.fields(WalkExperiment)} - {"name"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise InvalidArgumentError(
+            f"unknown override(s) {unknown} for experiment {name!r}; known: {sorted(known)}"
+        )
+    exp = dataclasses.replace(EXPERIMENTS[name], **overrides)
+    if exp.generator not in ("table_cart", "general"):
+        raise InvalidArgumentError(
+            f"generator must be 'table_cart' or 'general', got {exp.generator!r}"
+        )
+    if exp.track_ham and exp.generator != "general" and not exp.predicted:
+        raise InvalidArgumentError(
+            "track_ham needs a HAM target: the general generator or the predicted momentum"
+        )
+    return exp
+
+
+def _progress(name: str) -> Callable[[int, int], bool]:
+    def report(done: int, total: int) -> bool:
+        print(f"\r  {name}: {done / total:6.1%}", end="", file=sys.stderr, flush=True)
+        if done == total:
+            print(file=sys.stderr)
+        return True
+
+    return report
+
+
+def run(
+    name: str, *, progress: bool = False, **overrides: Any
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Runs experiment ``name`` (a key of :data:`EXPERIMENTS`) with ``overrides`` of its
+    fields; returns the log (arrays at the simulator's period, see ``gzmp._gzmp.walk``, plus
+    ``support_polygon_distance`` and the settings) and the metrics (:func:`metrics`)."""
+    from gzmp.models import biped12
+    from gzmp.prediction import plan_with_predicted_momentum
+
+    exp = _experiment(name, overrides)
+    model: Model = biped12()
+    plan = exp.plan()
+    gen = Generator(
+        exp.generator,
+        dt=exp.dt,
+        com_height=exp.com_height,
+        mass=model.mass,
+        q_e=exp.q_e,
+        r=exp.r,
+        lambda_h=exp.lambda_h,
+        preview_steps=round(exp.preview_time / exp.dt),
+    )
+    zmp_ref = plan.zmp_reference(exp.dt)
+    kwargs: dict[str, Any] = {}
+    prediction_info: dict[str, Any] = {}
+    if exp.predicted:
+        t0 = time.perf_counter()
+        planned = plan_with_predicted_momentum(model, gen, plan)
+        prediction_info = {
+            "passes": planned.passes,
+            "offset_changes_m": planned.changes,
+            "seconds": time.perf_counter() - t0,
+        }
+        pred = planned.prediction
+        kwargs["zmp_offset"] = pred["zmp_offset"]
+        kwargs["ham_known"] = pred["ham"]
+        kwargs["ham_known_rate"] = pred["ham_rate"]
+    controller = dict(exp.controller)
+    if not exp.track_ham:
+        controller.setdefault("ham_weight", 0.0)
+    sim = Simulator(model, dt=exp.sim_dt, iterations=exp.sim_iterations)
+    if exp.push:
+        sim.apply_force(
+            "pelvis", [exp.push, 0.0, 0.0], start=exp.push_start,
+            duration=exp.push_end - exp.push_start,
+        )  # fmt: skip
+    if exp.random_amplitude:
+        sim.set_random_disturbance(
+            amplitude=exp.random_amplitude,
+            period=exp.disturbance_period,
+            probability=exp.disturbance_probability,
+            seed=exp.seed,
+        )
+    feet = plan.swing_trajectories(exp.sim_dt)
+    log = walk(
+        model, gen, sim, zmp_ref, feet.left, feet.right, exp.com_height,
+        feedback=exp.feedback, cutoff=exp.cutoff, single_support_only=exp.single_support_only,
+        controller=controller, progress=_progress(name) if progress else None, **kwargs,
+    )  # fmt: skip
+    log["support_polygon_distance"] = support_distance(plan, log["t"], log["zmp"])
+    settings = dataclasses.asdict(exp)
+    settings["controller"] = {**controller_defaults(), **controller}
+    log["settings"] = settings
+    m = metrics(log, exp)
+    if prediction_info:
+        m["prediction"] = prediction_info
+    return log, m
+
+
+def _edge_distance(polygon: FloatArray, p: FloatArray) -> float:
+    """Signed distance of point ``p`` (2,) to a counter-clockwise convex polygon's boundary:
+    positive inside."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    edge = b - a
+    normal = np.column_stack([edge[:, 1], -edge[:, 0]]) / np.linalg.norm(edge, axis=1)[:, None]
+    return float(-np.max(np.sum((p - a) * normal, axis=1)))
+
+
+def support_distance(plan: FootstepPlan, t: FloatArray, zmp: FloatArray) -> FloatArray:
+    """``(N,)`` [m] signed distance of the measured ZMP to the planned support polygon's edge
+    (positive inside; NaN without contact)."""
+    out = np.full(len(t), np.nan)
+    cache: dict[tuple[float, ...], FloatArray] = {}
+    for i, (ti, p) in enumerate(zip(t, zmp, strict=True)):
+        if not np.isfinite(p[0]):
+            continue
+        poly = plan.support_polygon(float(ti))
+        key = tuple(np.round(poly, 9).ravel())
+        poly = cache.setdefault(key, poly)
+        out[i] = _edge_distance(poly, p[:2])
+    return out
+
+
+def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
+    """The numbers of ``results.json`` for one walk (errors in m, angles in degrees)."""
+    t = log["t"]
+    zmp, ref = log["zmp"], log["zmp_ref"]
+    ok = np.isfinite(zmp[:, 0])
+    err = zmp[ok] - ref[ok]
+    abs_err = np.abs(err)
+    com_err = log["com"][:, :2] - log["com_ref"][:, :2]
+    q = log["q"]
+    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[:, 3] ** 2 + q[:, 4] ** 2), -1.0, 1.0)))
+    duration = exp.plan().duration
+    simulated = float(t[-1] + log["dt"]) if len(t) else 0.0
+
+    def rms_between(a: float, b: float) -> float:
+        sel = ok & (t >= a) & (t < b)
+        e = zmp[sel] - ref[sel]
+        return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else float("nan")
+
+    out: dict[str, Any] = {
+        "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
+        "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)],
+        "zmp_error_max_m": [float(x) for x in abs_err.max(axis=0)],
+        "support_margin_min_m": float(np.nanmin(log["support_polygon_distance"])),
+        "com_error_rms_m": float(np.sqrt(np.mean(np.sum(com_err**2, axis=1)))),
+        "com_error_max_m": float(np.abs(com_err).max()),
+        "pelvis_tilt_max_deg": float(tilt.max()),
+        "ham_max": float(np.abs(log["ham"]).max()),
+        "fell": log["fell_at"] is not None,
+        "fell_at_s": log["fell_at"],
+        "stop_reason": log["stop_reason"],
+        "simulated_s": simulated,
+        "planned_s": duration,
+        "wall_s": log["wall_seconds"],
+        "real_time_factor": simulated / log["wall_seconds"] if log["wall_seconds"] > 0 else None,
+        "max_base_residual": log["max_base_residual"],
+        "seed": exp.seed,
+        "disturbance_period_s": exp.disturbance_period if exp.random_amplitude else None,
+    }
+    if exp.push:
+        out["push"] = {
+            "force_n": exp.push,
+            "window_s": [exp.push_start, exp.push_end],
+            "zmp_error_rms_before_m": rms_between(exp.push_start - 0.5, exp.push_start),
+            "zmp_error_rms_during_m": rms_between(exp.push_start, exp.push_end),
+            "zmp_error_rms_after_m": rms_between(exp.push_end + 0.5, exp.push_end + 1.5),
+        }
+    return out
