@@ -24,7 +24,9 @@ from gzmp._gzmp import (
     Simulator,
     Trajectory,
     __version__,
+    controller_defaults,
     predict_momentum,
+    walk,
 )
 from gzmp.errors import (
     EmptyQueueError,
@@ -56,8 +58,10 @@ __all__ = [
     "Simulator",
     "Trajectory",
     "__version__",
+    "controller_defaults",
     "errors",
     "models",
     "paper_walk",
     "predict_momentum",
+    "walk",
 ]

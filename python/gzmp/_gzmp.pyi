@@ -16,7 +16,9 @@ __all__ = [
     "Simulator",
     "Trajectory",
     "__version__",
+    "controller_defaults",
     "predict_momentum",
+    "walk",
 ]
 
 __version__: Final[str]
@@ -532,3 +534,42 @@ def predict_momentum(
     ham (N, 2), ham_rate (N, 2), zmp_offset (N, 2) = S Ḣ/(M g) [m], iterations (N,) and
     max_residual. A plan the legs cannot reach raises ``InvalidArgumentError`` naming the
     sample."""
+
+def controller_defaults() -> dict[str, Any]:
+    """The pattern controller's default settings: ``left_foot``/``right_foot`` (sole frames),
+    ``com``, ``ham``, ``swing``, ``pelvis``, ``posture`` gains ``(kp, kv, ki)``, the task
+    weights ``com_weight``, ``ham_weight``, ``swing_weight``, ``pelvis_weight``,
+    ``posture_weight``, ``contact_damping`` [1/s] and ``regularization``."""
+
+def walk(
+    model: Model,
+    generator: Generator,
+    simulator: Simulator,
+    zmp_ref: ArrayLike,
+    left: Any,
+    right: Any,
+    com_height: float,
+    *,
+    zmp_offset: ArrayLike | None = None,
+    ham_known: ArrayLike | None = None,
+    ham_known_rate: ArrayLike | None = None,
+    feedback: str = "off",
+    cutoff: float = 20.0,
+    single_support_only: bool = True,
+    controller: dict[str, Any] | None = None,
+    fall_height_ratio: float = 0.7,
+    fall_tilt: float = 0.7,
+    initial_penetration: float = 1e-4,
+    progress: Callable[[int, int], bool | None] | None = None,
+) -> dict[str, Any]:
+    """Walks in closed loop: ``generator`` (its gains; a fresh online state) at its period,
+    the pattern controller and ``simulator`` at the simulator's. ``zmp_ref (N_g, 2)`` [m] at
+    the generator period; ``left``/``right`` are ``gzmp.footsteps.FootTrajectory`` sampled at
+    the simulator period (N_g · ratio samples); optional known ZMP offset and known HAM
+    ``(N_g, 2)``; ``feedback`` of the measured ZMP: ``"off"``, ``"raw"`` or ``"filtered"``
+    (``cutoff`` [Hz], ``single_support_only``). The robot starts standing over ``zmp_ref[0]``.
+    Returns the log at the simulator period: t, q, v, tau, zmp (measured), zmp_ref,
+    zmp_pattern, zmp_planned, com, com_ref, ham, ham_ref, foot_wrench (N, 2, 6), foot_cop
+    (N, 2, 3), contact (N, 2), external_force, plus dt, max_base_residual, fell_at,
+    stop_reason, wall_seconds. ``progress(done, total)`` is called every simulated second;
+    returning False stops the walk."""

@@ -185,7 +185,8 @@ def _summary_table(walks: dict[str, Any]) -> str:
         p99, mx = m["zmp_error_p99_m"], m["zmp_error_max_m"]
         fell = f"at {m['fell_at_s']:.2f} s" if m["fell"] else "no"
         rows.append(
-            f"| {name} | {1e3 * m['zmp_error_rms_m']:.2f} | {1e3 * p99[0]:.1f} / {1e3 * p99[1]:.1f} "
+            f"| {name} | {1e3 * m['zmp_error_rms_m']:.2f} "
+            f"| {1e3 * p99[0]:.1f} / {1e3 * p99[1]:.1f} "
             f"| {1e3 * mx[0]:.1f} / {1e3 * mx[1]:.1f} | {1e3 * m['support_margin_min_m']:.1f} "
             f"| {1e3 * m['com_error_rms_m']:.3f} | {m['pelvis_tilt_max_deg']:.2f} "
             f"| {m['ham_max']:.3f} | {fell} | {m['real_time_factor']:.1f} |"
@@ -205,14 +206,14 @@ def reproduce(
     ``results.json`` and ``summary.md`` into ``out``."""
     from gzmp import walking
 
-    out = pathlib.Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     if only is not None and only not in walking.EXPERIMENTS:
         from gzmp.errors import InvalidArgumentError
 
         raise InvalidArgumentError(
             f"unknown experiment {only!r}; known: {', '.join(walking.EXPERIMENTS)}"
         )
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     if only is None:
         results = reproduce_patterns(out)
     else:

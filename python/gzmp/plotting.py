@@ -32,11 +32,11 @@ from numpy.typing import NDArray
 
 __all__ = [
     "plot_footprints",
-    "plot_walk",
-    "plot_walk_footprints",
     "plot_general_pattern",
     "plot_predicted_momentum",
     "plot_table_cart_pattern",
+    "plot_walk",
+    "plot_walk_footprints",
 ]
 
 FloatArray = NDArray[np.float64]

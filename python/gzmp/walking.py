@@ -105,9 +105,7 @@ contribute (``shared/notes/walking.md``)."""
 
 def _experiment(name: str, overrides: dict[str, Any]) -> WalkExperiment:
     if name not in EXPERIMENTS:
-        raise InvalidArgumentError(
-            f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}"
-        )
+        raise InvalidArgumentError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
     known = {f.name for f in dataclasses.fields(WalkExperiment)} - {"name"}
     unknown = sorted(set(overrides) - known)
     if unknown:

@@ -382,7 +382,8 @@ impl Controller {
         // COM: J = A_g[0:3] / M, bias Ȧ_g v / M.
         let [r_d, rd_d, rdd_d] = targets.com;
         let e = r_d - com;
-        let com_acc = rdd_d + (rd_d - com_vel) * s.com.kv + e * s.com.kp + self.com_integral * s.com.ki;
+        let com_acc =
+            rdd_d + (rd_d - com_vel) * s.com.kv + e * s.com.kp + self.com_integral * s.com.ki;
         for r in 0..3 {
             for c in 0..nv {
                 rows[r * nv + c] = self.ag[r * nv + c] / mass;
@@ -403,8 +404,8 @@ impl Controller {
             for a in 0..2 {
                 ham_error[a] = h_d[a] - ham[a];
                 let bias = if a == 0 { h_bias.ang.x } else { h_bias.ang.y };
-                target[a] = hd_d[a] + s.ham.kv * ham_error[a] + s.ham.kp * self.ham_integral[a]
-                    - bias;
+                target[a] =
+                    hd_d[a] + s.ham.kv * ham_error[a] + s.ham.kp * self.ham_integral[a] - bias;
             }
             rows[..2 * nv].copy_from_slice(&self.ag[3 * nv..5 * nv]);
             accumulate(hess, grad, &rows[..2 * nv], &target, s.ham_weight, nv);
@@ -447,11 +448,23 @@ impl Controller {
                 + dr * s.swing.kp
                 - bias.ang;
             let target = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z];
-            accumulate(hess, grad, &self.foot_jacobians[i], &target, s.swing_weight, nv);
+            accumulate(
+                hess,
+                grad,
+                &self.foot_jacobians[i],
+                &target,
+                s.swing_weight,
+                nv,
+            );
         }
 
         // Posture (joints only, towards the configuration at reset) and the ε regularisation.
-        crate::dynamics::configuration::difference(model, q, &self.posture, &mut self.posture_error);
+        crate::dynamics::configuration::difference(
+            model,
+            q,
+            &self.posture,
+            &mut self.posture_error,
+        );
         for c in 6..nv {
             let acc = s.posture.kp * self.posture_error[c] - s.posture.kv * v[c];
             hess[c * nv + c] += s.posture_weight;
@@ -542,10 +555,7 @@ impl Controller {
             }
             let fi = force * share[i];
             let ni = remaining * share[i];
-            wrenches[i] = Force {
-                lin: fi,
-                ang: ni,
-            };
+            wrenches[i] = Force { lin: fi, ang: ni };
             let body = model.frames[self.feet[i]]
                 .body
                 .ok_or_else(|| Error::Internal("a sole frame is not attached to a body".into()))?;
@@ -571,8 +581,8 @@ impl Controller {
 
         // Integral states.
         self.com_integral += e * s.dt;
-        for a in 0..2 {
-            self.ham_integral[a] += ham_error[a] * s.dt;
+        for (integral, error) in self.ham_integral.iter_mut().zip(ham_error) {
+            *integral += error * s.dt;
         }
         Ok(&self.output)
     }
@@ -596,5 +606,156 @@ fn accumulate(hess: &mut [f64], grad: &mut [f64], jac: &[f64], target: &[f64], w
                 *h += wji * jk;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::crba::crba;
+    use crate::dynamics::kinematics::placements;
+    use crate::dynamics::urdf::{model_from_urdf_file, UrdfOptions};
+
+    fn biped() -> Model {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("python/gzmp/models/biped12.urdf");
+        model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf")
+    }
+
+    fn pose(model: &Model) -> Vec<f64> {
+        let mut q = crate::dynamics::configuration::neutral(model);
+        q[2] = 0.43;
+        for (k, value) in [
+            (9, -0.35),
+            (10, 0.7),
+            (11, -0.35),
+            (15, -0.3),
+            (16, 0.6),
+            (17, -0.3),
+        ] {
+            q[k] = value;
+        }
+        q
+    }
+
+    /// M v̇ + b − Σ J_iᵀ f_i = [0; τ] (CRBA and RNEA, independently), the stance constraint
+    /// holds, and a swing task is met exactly when it is the only one left.
+    #[test]
+    fn torques_accelerations_and_wrenches_satisfy_the_dynamics() {
+        let model = biped();
+        let nv = model.nv;
+        let q = pose(&model);
+        let v: Vec<f64> = (0..nv).map(|i| 0.05 * ((i as f64) * 0.7).sin()).collect();
+        let mut data = Data::new(&model);
+        placements(&model, &mut data, &q);
+        let sole = |name: &str| model.frame_index(name).unwrap();
+        let soles = [
+            frame_placement(&model, &data, sole("l_sole")),
+            frame_placement(&model, &data, sole("r_sole")),
+        ];
+        let com0 = crate::dynamics::centroidal::center_of_mass(&model, &data);
+        let foot = |f: usize, contact: bool| FootTarget {
+            placement: soles[f],
+            velocity: Motion::zero(),
+            acceleration: Motion::new(V3::new(0.1, 0.0, 0.2), V3::zeros()),
+            contact,
+        };
+        for swing_left in [false, true] {
+            let targets = Targets {
+                com: [
+                    com0 + V3::new(0.01, 0.0, 0.0),
+                    V3::zeros(),
+                    V3::new(0.2, -0.1, 0.0),
+                ],
+                ham: [[0.01, -0.02], [0.0, 0.0]],
+                pelvis: (M3::identity(), V3::zeros(), V3::zeros()),
+                feet: [foot(0, !swing_left), foot(1, true)],
+            };
+            let mut ctrl = Controller::new(&model, ControllerSettings::default()).unwrap();
+            ctrl.reset(&q).unwrap();
+            let out = ctrl.compute(&q, &v, &targets).unwrap().clone();
+            assert!(
+                out.base_residual < 1e-9,
+                "base residual {}",
+                out.base_residual
+            );
+            // M v̇ + b − Σ Jᵀ f with CRBA and the bias from RNEA at a = 0.
+            let mut m = vec![0.0; nv * nv];
+            crba(&model, &mut data, &q, &mut m);
+            rnea(&model, &mut data, &q, &v, &vec![0.0; nv], None, true);
+            let bias = data.out.clone();
+            placements(&model, &mut data, &q);
+            let mut gen_force: Vec<f64> = (0..nv)
+                .map(|r| {
+                    (0..nv)
+                        .map(|c| m[r * nv + c] * out.acceleration[c])
+                        .sum::<f64>()
+                        + bias[r]
+                })
+                .collect();
+            let mut jac = vec![0.0; 6 * nv];
+            for (i, name) in ["l_sole", "r_sole"].iter().enumerate() {
+                frame_jacobian(
+                    &model,
+                    &data,
+                    sole(name),
+                    Reference::LocalWorldAligned,
+                    &mut jac,
+                );
+                let w = out.wrenches[i].to_array();
+                for (c, g) in gen_force.iter_mut().enumerate() {
+                    *g -= (0..6).map(|r| jac[r * nv + c] * w[r]).sum::<f64>();
+                }
+                if targets.feet[i].contact {
+                    assert!(out.wrenches[i].lin.z >= 0.0, "normal force must not pull");
+                }
+            }
+            for (r, g) in gen_force.iter().enumerate() {
+                let expected = if r < 6 { 0.0 } else { out.tau[r - 6] };
+                assert!((g - expected).abs() < 1e-8, "row {r}: {g} vs {expected}");
+            }
+            if swing_left {
+                assert_eq!(out.wrenches[0], Force::zero());
+            }
+        }
+    }
+
+    #[test]
+    fn bad_settings_and_states_are_refused() {
+        let model = biped();
+        let bad = ControllerSettings {
+            pelvis_weight: f64::NAN,
+            ..Default::default()
+        };
+        assert!(matches!(
+            Controller::new(&model, bad),
+            Err(Error::InvalidArgument(m)) if m.contains("pelvis_weight")
+        ));
+        let nameless = ControllerSettings {
+            left_foot: "nose".into(),
+            ..Default::default()
+        };
+        assert!(Controller::new(&model, nameless).is_err());
+        let mut ctrl = Controller::new(&model, ControllerSettings::default()).unwrap();
+        let q = pose(&model);
+        let targets = Targets {
+            com: [V3::zeros(); 3],
+            ham: [[0.0; 2]; 2],
+            pelvis: (M3::identity(), V3::zeros(), V3::zeros()),
+            feet: [FootTarget {
+                placement: Se3::identity(),
+                velocity: Motion::zero(),
+                acceleration: Motion::zero(),
+                contact: false,
+            }; 2],
+        };
+        let err = ctrl
+            .compute(&q, &vec![0.0; model.nv], &targets)
+            .unwrap_err();
+        assert!(err.to_string().contains("no foot is in contact"));
+        let err = ctrl
+            .compute(&q[..5], &vec![0.0; model.nv], &targets)
+            .unwrap_err();
+        assert!(err.to_string().contains("nq"));
     }
 }

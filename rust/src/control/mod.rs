@@ -9,6 +9,10 @@ pub mod controller;
 pub mod prediction;
 pub mod walk;
 
-pub use controller::{ControlOutput, Controller, ControllerSettings, FootTarget, TaskGains, Targets};
+pub use controller::{
+    ControlOutput, Controller, ControllerSettings, FootTarget, Targets, TaskGains,
+};
 pub use prediction::{predict_momentum, solve_stance, MomentumPrediction, PlanPose, StanceTasks};
-pub use walk::{initial_configuration, walk, FootPlan, WalkLog, WalkOptions, WalkPlan, ZmpFeedback};
+pub use walk::{
+    initial_configuration, walk, FootPlan, WalkLog, WalkOptions, WalkPlan, ZmpFeedback,
+};

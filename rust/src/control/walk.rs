@@ -37,7 +37,6 @@ pub struct FootPlan {
 }
 
 impl FootPlan {
-
     fn check(&self, name: &str, n: usize) -> Result<()> {
         let lens = [
             self.position.len(),
@@ -77,7 +76,10 @@ impl FootPlan {
                 rot: axis_rotation(&V3::z(), c, s),
                 trans: V3::from(self.position[k]),
             },
-            velocity: Motion::new(V3::from(self.velocity[k]), V3::new(0.0, 0.0, self.yaw_rate[k])),
+            velocity: Motion::new(
+                V3::from(self.velocity[k]),
+                V3::new(0.0, 0.0, self.yaw_rate[k]),
+            ),
             acceleration: Motion::new(
                 V3::from(self.acceleration[k]),
                 V3::new(0.0, 0.0, self.yaw_acc[k]),
@@ -233,21 +235,24 @@ pub fn initial_configuration(
     let pose = PlanPose {
         left: l.placement,
         right: r.placement,
-        com: V3::new(plan.zmp_ref[0][0], plan.zmp_ref[0][1], ground + plan.com_height),
+        com: V3::new(
+            plan.zmp_ref[0][0],
+            plan.zmp_ref[0][1],
+            ground + plan.com_height,
+        ),
         pelvis: yaw_matrix(0.5 * (plan.feet[0].yaw[0] + plan.feet[1].yaw[0])),
     };
     let mut data = Data::new(model);
     let guess = bent_knee_guess(model, pose.com);
-    let (q, _, _) = solve_stance(model, &mut data, &tasks, &pose, &guess, 1e-10, 200).map_err(
-        |e| match e {
+    let (q, _, _) =
+        solve_stance(model, &mut data, &tasks, &pose, &guess, 1e-10, 200).map_err(|e| match e {
             Error::NotConverged { change, .. } => invalid!(
                 "the initial stance is not reachable (residual {change:.2e}): COM height {} m \
                  with the first footholds",
                 plan.com_height
             ),
             other => other,
-        },
-    )?;
+        })?;
     let mut q = q;
     q[2] -= penetration;
     Ok(q)
@@ -315,7 +320,9 @@ pub fn walk(
     }
     if let ZmpFeedback::Filtered { cutoff, .. } = options.feedback {
         if !(cutoff.is_finite() && cutoff > 0.0) {
-            return Err(invalid!("the feedback cut-off must be positive, got {cutoff}"));
+            return Err(invalid!(
+                "the feedback cut-off must be positive, got {cutoff}"
+            ));
         }
     }
     let general = config.model == ModelKind::General;
@@ -342,7 +349,9 @@ pub fn walk(
     reserve(&mut log.v, nv);
     reserve(&mut log.tau, nv - 6);
     let alpha = match options.feedback {
-        ZmpFeedback::Filtered { cutoff, .. } => 1.0 - (-2.0 * std::f64::consts::PI * cutoff * sim_dt).exp(),
+        ZmpFeedback::Filtered { cutoff, .. } => {
+            1.0 - (-2.0 * std::f64::consts::PI * cutoff * sim_dt).exp()
+        }
         _ => 1.0,
     };
     let mut measured: Option<[f64; 2]> = None;
@@ -371,7 +380,9 @@ pub fn walk(
             };
             sample = Some(generator.step(feed)?);
         }
-        let pat = sample.as_ref().ok_or_else(|| Error::Internal("no sample".into()))?;
+        let pat = sample
+            .as_ref()
+            .ok_or_else(|| Error::Internal("no sample".into()))?;
         let tau = (n % ratio) as f64 * sim_dt;
         let x = &pat.state;
         let u = &pat.input;
@@ -456,7 +467,10 @@ pub fn walk(
             measured = Some(zmp);
             filtered = Some(match filtered {
                 None => zmp,
-                Some(f) => [f[0] + alpha * (zmp[0] - f[0]), f[1] + alpha * (zmp[1] - f[1])],
+                Some(f) => [
+                    f[0] + alpha * (zmp[0] - f[0]),
+                    f[1] + alpha * (zmp[1] - f[1]),
+                ],
             });
         }
         // Log.

@@ -93,7 +93,11 @@ pub fn py_predict_momentum<'py>(
         Some(g) => column(py, g, "q_guess", None, 1)?,
         None => crate::control::prediction::bent_knee_guess(
             &m,
-            if n > 0 { V3::new(com[0], com[1], com[2]) } else { V3::new(0.0, 0.0, 0.3) },
+            if n > 0 {
+                V3::new(com[0], com[1], com[2])
+            } else {
+                V3::new(0.0, 0.0, 0.3)
+            },
         ),
     };
     let plan: Vec<PlanPose> = (0..n)

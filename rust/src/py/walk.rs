@@ -1,8 +1,8 @@
 //! `gzmp.walk`: the closed loop generator → pattern controller → simulator, and the
 //! controller's settings as a dict.
 
-use pyo3::prelude::*;
 use numpy::PyArrayMethods;
+use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::arrays::{shape_str, to_array};
@@ -61,9 +61,7 @@ fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<Foo
         obj.getattr(name).map_err(|_| {
             invalid(
                 py,
-                format!(
-                    "{side} must be a gzmp.footsteps.FootTrajectory (no attribute {name:?})"
-                ),
+                format!("{side} must be a gzmp.footsteps.FootTrajectory (no attribute {name:?})"),
             )
         })
     };
@@ -226,12 +224,13 @@ pub fn py_walk<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let zmp_ref = rows::<2>(py, zmp_ref, "zmp_ref", None)?;
     let n_g = zmp_ref.len();
-    let optional = |obj: Option<&Bound<'py, PyAny>>, name: &str| -> PyResult<Option<Vec<[f64; 2]>>> {
-        match obj.filter(|o| !o.is_none()) {
-            Some(o) => Ok(Some(rows::<2>(py, o, name, Some(n_g))?)),
-            None => Ok(None),
-        }
-    };
+    let optional =
+        |obj: Option<&Bound<'py, PyAny>>, name: &str| -> PyResult<Option<Vec<[f64; 2]>>> {
+            match obj.filter(|o| !o.is_none()) {
+                Some(o) => Ok(Some(rows::<2>(py, o, name, Some(n_g))?)),
+                None => Ok(None),
+            }
+        };
     let plan = WalkPlan {
         zmp_offset: optional(zmp_offset, "zmp_offset")?,
         ham_known: optional(ham_known, "ham_known")?,

@@ -1,0 +1,217 @@
+"""Closed-loop walks (generator → pattern controller → rapier) at reduced length: no fall, the
+measured ZMP physically consistent with the logged motion, and the ordering of the errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gzmp
+from gzmp import experiments, walking
+from gzmp._gzmp import controller_defaults, walk
+from gzmp.errors import InvalidArgumentError
+from gzmp.models import biped12
+
+STEPS = 3  # a few steps: 5 s of walking
+
+
+@pytest.fixture(scope="module")
+def walks() -> dict[str, tuple[dict, dict]]:
+    names = ("table_cart", "table_cart_predicted", "general_predicted", "general")
+    runs = {name: walking.run(name, n_steps=STEPS) for name in names}
+    runs["general_predicted_no_push"] = walking.run("general_predicted", n_steps=STEPS, push=0.0)
+    return runs
+
+
+@pytest.mark.parametrize("name", ["table_cart", "table_cart_predicted", "general_predicted"])
+def test_short_walk_does_not_fall(walks, name):
+    _, m = walks[name]
+    assert not m["fell"], m["stop_reason"]
+    assert m["simulated_s"] == pytest.approx(m["planned_s"], abs=1e-9)
+    assert m["support_margin_min_m"] > 0.0  # the measured ZMP stayed inside the polygon
+    assert m["pelvis_tilt_max_deg"] < 5.0
+    # The controller's inverse dynamics balances the motion exactly (base rows of RNEA).
+    assert m["max_base_residual"] < 1e-8
+
+
+def test_table_cart_tracks_the_com_closely_but_not_the_zmp(walks):
+    _, m = walks["table_cart"]
+    assert m["com_error_rms_m"] < 5e-4
+    assert m["zmp_error_rms_m"] > 10 * m["com_error_rms_m"]
+
+
+def test_predicted_momentum_cuts_the_zmp_error_several_times(walks):
+    base = walks["table_cart"][1]["zmp_error_rms_m"]
+    for name in ("table_cart_predicted", "general_predicted_no_push"):
+        assert walks[name][1]["zmp_error_rms_m"] < base / 3.0, name
+
+
+def test_the_push_raises_the_error_which_is_removed_afterwards(walks):
+    push = walks["general_predicted"][1]["push"]
+    assert push["zmp_error_rms_during_m"] > 3 * push["zmp_error_rms_before_m"]
+    assert push["zmp_error_rms_after_m"] < push["zmp_error_rms_during_m"] / 2
+
+
+def _eq8_zmp(log: dict) -> tuple[np.ndarray, np.ndarray]:
+    """ZMP from the logged motion: the total ground reaction from ḣ = f + M g (centroidal
+    momentum of the Model, by differences over each step), its CoP on z = 0. Row n uses the
+    step n → n+1, whose contact forces gave the measured zmp[n]."""
+    model = biped12()
+    q, v, dt = log["q"], log["v"], log["dt"]
+    h = model.centroidal_momentum(q, v)
+    com = model.center_of_mass(q)
+    hdot = np.diff(h, axis=0) / dt
+    c = 0.5 * (com[1:] + com[:-1])
+    force = hdot[:, :3] - model.mass * model.gravity_vector
+    moment = hdot[:, 3:]
+    px = c[:, 0] - (moment[:, 1] + c[:, 2] * force[:, 0]) / force[:, 2]
+    py = c[:, 1] + (moment[:, 0] - c[:, 2] * force[:, 1]) / force[:, 2]
+    return np.column_stack([px, py]), log["zmp"][:-1]
+
+
+@pytest.mark.parametrize("name", ["table_cart", "general_predicted"])
+def test_measured_zmp_equals_eq8_on_the_logged_motion(walks, name):
+    log, _ = walks[name]
+    eq8, measured = _eq8_zmp(log)
+    t = log["t"][:-1]
+    contact = log["contact"]
+    switches = log["t"][1:][np.any(contact[1:] != contact[:-1], axis=1)]
+    away = np.ones(len(t), dtype=bool)
+    for ts in switches:
+        away &= np.abs(t - ts) > 0.03
+    away &= np.all(log["external_force"][:-1] == 0.0, axis=1)
+    away &= np.isfinite(measured[:, 0])
+    away &= t > 0.05  # initial settling of the contact
+    err = eq8[away] - measured[away]
+    rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    assert rms < 2e-3, rms
+    # and the comparison is not vacuous: the ZMP moved by centimetres
+    assert np.ptp(measured[away][:, 1]) > 0.05
+
+
+def test_literal_general_is_reported_whatever_happens(walks):
+    _, m = walks["general"]
+    for key in ("zmp_error_rms_m", "fell", "fell_at_s", "real_time_factor", "push"):
+        assert key in m
+
+
+def test_log_has_the_documented_fields(walks):
+    log, m = walks["table_cart"]
+    n = len(log["t"])
+    model = biped12()
+    shapes = {
+        "q": (n, model.nq),
+        "v": (n, model.nv),
+        "tau": (n, model.nv - 6),
+        "zmp": (n, 2),
+        "zmp_ref": (n, 2),
+        "com": (n, 3),
+        "com_ref": (n, 3),
+        "ham": (n, 2),
+        "ham_ref": (n, 2),
+        "foot_wrench": (n, 2, 6),
+        "foot_cop": (n, 2, 3),
+        "contact": (n, 2),
+        "external_force": (n, 3),
+        "support_polygon_distance": (n,),
+    }
+    for key, shape in shapes.items():
+        assert log[key].shape == shape, key
+    # the feet carry the weight: Σ Fz ≈ M g on average
+    fz = log["foot_wrench"][:, :, 2].sum(axis=1)
+    assert fz.mean() == pytest.approx(model.mass * 9.81, rel=0.02)
+    assert m["real_time_factor"] > 0
+
+
+def test_random_disturbance_is_seeded_and_recorded():
+    a = walking.run("general_predicted_random", n_steps=1, seed=3)
+    b = walking.run("general_predicted_random", n_steps=1, seed=3)
+    c = walking.run("general_predicted_random", n_steps=1, seed=4)
+    np.testing.assert_array_equal(a[0]["external_force"], b[0]["external_force"])
+    assert not np.array_equal(a[0]["external_force"], c[0]["external_force"])
+    assert a[1]["seed"] == 3 and a[1]["disturbance_period_s"] == 0.005
+    assert np.abs(a[0]["external_force"][:, :2]).max() <= 8.0
+
+
+def test_unknown_experiment_and_override_are_refused(tmp_path):
+    with pytest.raises(InvalidArgumentError, match="unknown experiment"):
+        walking.run("moonwalk")
+    with pytest.raises(InvalidArgumentError, match="unknown override"):
+        walking.run("table_cart", stride=0.2)
+    with pytest.raises(InvalidArgumentError, match="generator"):
+        walking.run("table_cart", generator="cart")
+    with pytest.raises(InvalidArgumentError, match="unknown experiment"):
+        experiments.reproduce(tmp_path / "out", only="moonwalk")
+    assert not (tmp_path / "out").exists()
+
+
+def _inputs(n_steps: int = 1):
+    model = biped12()
+    plan = gzmp.FootstepPlan(n_steps=n_steps)
+    gen = gzmp.Generator("table_cart", dt=0.005, com_height=0.27, preview_steps=400)
+    sim = gzmp.Simulator(model, dt=1e-3, iterations=1)
+    feet = plan.swing_trajectories(1e-3)
+    return model, gen, sim, plan.zmp_reference(0.005), feet
+
+
+def test_walk_refuses_bad_input():
+    model, gen, sim, zref, feet = _inputs()
+    with pytest.raises(InvalidArgumentError, match="zmp_ref must have shape"):
+        walk(model, gen, sim, zref[:, :1], feet.left, feet.right, 0.27)
+    with pytest.raises(InvalidArgumentError, match="samples"):
+        walk(model, gen, sim, zref[:-1], feet.left, feet.right, 0.27)
+    with pytest.raises(InvalidArgumentError, match="feedback"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, feedback="loud")
+    with pytest.raises(InvalidArgumentError, match="unknown controller setting"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"foo": 1.0})
+    with pytest.raises(InvalidArgumentError, match="com_weight"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com_weight": -1})
+    with pytest.raises(InvalidArgumentError, match=r"com.*\(kp, kv, ki\)"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com": (1.0, 2.0)})
+    with pytest.raises(InvalidArgumentError, match="com_height"):
+        walk(model, gen, sim, zref, feet.left, feet.right, -0.27)
+    with pytest.raises(InvalidArgumentError, match="FootTrajectory"):
+        walk(model, gen, sim, zref, object(), feet.right, 0.27)
+    with pytest.raises(InvalidArgumentError, match="zmp_offset"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, zmp_offset=np.zeros((3, 2)))
+    bad = np.array(zref)
+    bad[5, 0] = np.nan
+    with pytest.raises(InvalidArgumentError, match="non-finite"):
+        walk(model, gen, sim, bad, feet.left, feet.right, 0.27)
+    with pytest.raises(InvalidArgumentError, match=r"no frame|sole"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"left_foot": "nose"})
+    with pytest.raises(InvalidArgumentError, match="not reachable"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.6)
+    gen10 = gzmp.Generator("table_cart", dt=0.0025, com_height=0.27, preview_steps=400)
+    with pytest.raises(InvalidArgumentError, match=r"samples|multiple"):
+        walk(model, gen10, sim, zref, feet.left, feet.right, 0.27)
+
+
+def test_progress_callback_can_stop_and_its_errors_propagate():
+    model, gen, sim, zref, feet = _inputs()
+    seen: list[tuple[int, int]] = []
+
+    def stop_after_one(done: int, total: int) -> bool:
+        seen.append((done, total))
+        return False
+
+    log = walk(model, gen, sim, zref, feet.left, feet.right, 0.27, progress=stop_after_one)
+    assert seen == [(1000, len(feet.time))]
+    assert len(log["t"]) == 1000 and "stopped" in log["stop_reason"]
+
+    def boom(done: int, total: int) -> bool:
+        raise RuntimeError("from the callback")
+
+    with pytest.raises(RuntimeError, match="from the callback"):
+        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, progress=boom)
+
+
+def test_controller_defaults_round_trip():
+    d = controller_defaults()
+    assert d["left_foot"] == "l_sole" and len(d["com"]) == 3
+    model, gen, sim, zref, feet = _inputs()
+    log = walk(
+        model, gen, sim, zref, feet.left, feet.right, 0.27, controller=d,
+        progress=lambda done, total: done < 1000,
+    )  # fmt: skip
+    assert log["fell_at"] is None
