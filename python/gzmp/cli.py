@@ -74,8 +74,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gzmp`` command."""
-    args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from gzmp.errors import InvalidArgumentError
+
+    try:
+        return int(args.func(args))
+    except InvalidArgumentError as e:
+        parser.exit(2, f"gzmp: error: {e}\n")
 
 
 if __name__ == "__main__":
