@@ -114,6 +114,7 @@ def test_log_has_the_documented_fields(walks):
         "contact": (n, 2),
         "external_force": (n, 3),
         "support_polygon_distance": (n,),
+        "support_polygon": (n, 8, 2),
     }
     for key, shape in shapes.items():
         assert log[key].shape == shape, key

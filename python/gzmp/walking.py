@@ -193,7 +193,9 @@ def run(
         feedback=exp.feedback, cutoff=exp.cutoff, single_support_only=exp.single_support_only,
         controller=controller, progress=_progress(name) if progress else None, **kwargs,
     )  # fmt: skip
-    log["support_polygon_distance"] = support_distance(plan, log["t"], log["zmp"])
+    log["support_polygon"], log["support_polygon_distance"] = support_distance(
+        plan, log["t"], log["zmp"]
+    )
     settings = dataclasses.asdict(exp)
     settings["controller"] = {**controller_defaults(), **controller}
     log["settings"] = settings
@@ -213,19 +215,24 @@ def _edge_distance(polygon: FloatArray, p: FloatArray) -> float:
     return float(-np.max(np.sum((p - a) * normal, axis=1)))
 
 
-def support_distance(plan: FootstepPlan, t: FloatArray, zmp: FloatArray) -> FloatArray:
-    """``(N,)`` [m] signed distance of the measured ZMP to the planned support polygon's edge
+MAX_POLYGON_VERTICES = 8
+"""Vertices of the logged support polygon, NaN-padded (two sole boxes: at most 8)."""
+
+
+def support_distance(
+    plan: FootstepPlan, t: FloatArray, zmp: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The planned support polygon at each sample, ``(N, 8, 2)`` [m] counter-clockwise and
+    NaN-padded, and the signed distance of the measured ZMP to its edge, ``(N,)`` [m]
     (positive inside; NaN without contact)."""
-    out = np.full(len(t), np.nan)
-    cache: dict[tuple[float, ...], FloatArray] = {}
+    distance = np.full(len(t), np.nan)
+    polygons = np.full((len(t), MAX_POLYGON_VERTICES, 2), np.nan)
     for i, (ti, p) in enumerate(zip(t, zmp, strict=True)):
-        if not np.isfinite(p[0]):
-            continue
         poly = plan.support_polygon(float(ti))
-        key = tuple(np.round(poly, 9).ravel())
-        poly = cache.setdefault(key, poly)
-        out[i] = _edge_distance(poly, p[:2])
-    return out
+        polygons[i, : len(poly)] = poly[:MAX_POLYGON_VERTICES]
+        if np.isfinite(p[0]):
+            distance[i] = _edge_distance(poly, p[:2])
+    return polygons, distance
 
 
 def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
