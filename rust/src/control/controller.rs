@@ -229,7 +229,9 @@ pub struct Controller {
     output: ControlOutput,
 }
 
-/// log of a rotation matrix as a rotation vector (robust near the identity).
+/// log of a rotation matrix as a rotation vector: θ = atan2(|w|, (tr R − 1)/2) with
+/// w = vee(R − Rᵀ)/2 = sin θ · axis, robust near the identity (where acos is not); the
+/// errors met here are far from θ = π.
 pub fn log3(r: &M3) -> V3 {
     let w = V3::new(
         r[(2, 1)] - r[(1, 2)],

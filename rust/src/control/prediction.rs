@@ -11,6 +11,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::controller::log3;
 use crate::dynamics::centroidal::{center_of_mass, centroidal_map};
 use crate::dynamics::configuration::{checked_configuration, difference, integrate};
 use crate::dynamics::kinematics::{frame_jacobian, frame_placement, placements, Reference};
@@ -58,25 +59,6 @@ pub struct MomentumPrediction {
     pub iterations: Vec<usize>,
     /// Largest task residual after convergence [m or rad].
     pub max_residual: f64,
-}
-
-/// log of a rotation matrix as a rotation vector: θ = atan2(|w|, (tr R − 1)/2) with
-/// w = vee(R − Rᵀ)/2 = sin θ · axis, robust near the identity (where acos is not); the
-/// errors met here are far from θ = π.
-fn log3(r: &M3) -> V3 {
-    let w = V3::new(
-        r[(2, 1)] - r[(1, 2)],
-        r[(0, 2)] - r[(2, 0)],
-        r[(1, 0)] - r[(0, 1)],
-    ) * 0.5;
-    let s = w.norm();
-    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let theta = s.atan2(c);
-    if s < 1e-12 {
-        w * (1.0 + theta * theta / 6.0)
-    } else {
-        w * (theta / s)
-    }
 }
 
 /// The 18 task residuals at `data` (after placements): left sole (position, orientation),
