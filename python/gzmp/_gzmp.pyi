@@ -324,6 +324,12 @@ class Model:
     def body_names(self) -> list[str]:
         """Bodies in order (the rows of ``f_ext``), named by their first URDF link."""
     @property
+    def body_parents(self) -> list[int]:
+        """Parent of each body as an index into ``body_names`` (-1 for the root)."""
+    @property
+    def frame_bodies(self) -> list[int]:
+        """Body each frame is attached to, as an index into ``body_names`` (-1: the world)."""
+    @property
     def frame_names(self) -> list[str]:
         """Every URDF link, usable as a frame name."""
     @property

@@ -1,4 +1,12 @@
-"""Command line: ``gzmp reproduce`` (also ``python -m gzmp reproduce``)."""
+"""Command line ``gzmp`` (also ``python -m gzmp``):
+
+* ``gzmp reproduce`` — the paper's experiments on the packaged defaults;
+* ``gzmp plan FILE.toml --out traj.npz`` — the pattern of a walk of your own;
+* ``gzmp simulate FILE.toml --out DIR`` — the same walk, closed loop on biped12;
+* ``gzmp bench`` — the headline latencies on this machine.
+
+Configuration files: :mod:`gzmp.config`; examples under ``examples/``.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +21,9 @@ from gzmp._gzmp import __version__
 def _reproduce(args: argparse.Namespace) -> int:
     from gzmp.experiments import reproduce
 
-    results = reproduce(args.out, only=args.only, seed=args.seed, progress=True)
+    results = reproduce(
+        args.out, only=args.only, seed=args.seed, progress=args.progress, animate=args.animate
+    )
     if args.only is None:
         _print_patterns(results)
     for name, m in results["walking"].items():
@@ -48,27 +58,140 @@ def _print_patterns(results: dict[str, Any]) -> None:
     )
 
 
+def _plan(args: argparse.Namespace) -> int:
+    from gzmp import config, scenario
+
+    summary = scenario.plan(config.load(args.file), args.out, plot=args.plot)
+    print(
+        f"{summary['name']}: {summary['samples']} samples ({summary['duration_s']:.2f} s), "
+        f"max |p - p_d| = {1e3 * summary['zmp_error_max_m']:.2f} mm, "
+        f"max |H| = {summary['ham_max']:.2e} kg·m²/s"
+    )
+    for f in summary["files"]:
+        print(f"  wrote {f}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from gzmp import config, scenario
+
+    m = scenario.simulate(
+        config.load(args.file), args.out, progress=args.progress, animate=args.animate
+    )
+    fell = f"FELL at {m['fell_at_s']:.2f} s ({m['stop_reason']})" if m["fell"] else "no fall"
+    print(
+        f"{m['config']['name']}: ZMP error RMS {1e3 * m['zmp_error_rms_m']:.2f} mm, p99 "
+        f"{1e3 * max(m['zmp_error_p99_m']):.1f} mm, support margin min "
+        f"{1e3 * m['support_margin_min_m']:.1f} mm, {fell}, {m['real_time_factor']:.1f}x real time"
+    )
+    for f in m["files"]:
+        print(f"  wrote {f}")
+    print(f"  wrote {args.out}/metrics.json")
+    return 0 if not m["fell"] else 3
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import json
+
+    from gzmp import bench
+    from gzmp.progress import ProgressBar
+
+    bar = ProgressBar("benchmarking", enabled=args.progress)
+    measurements = bench.run_benchmarks(quick=args.quick, progress=bar.update)
+    bar.close()
+    print(f"gzmp {__version__}, measured from Python (cargo bench: the Rust cores alone)")
+    print(bench.format_table(measurements))
+    if args.json:
+        import pathlib
+
+        path = pathlib.Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps([m.as_dict() for m in measurements], indent=2) + "\n")
+        print(f"  wrote {path}")
+    return 0
+
+
+def _add_progress(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--progress", dest="progress", action="store_const", const=True, default=None,
+        help="always show progress bars on stderr (default: only on a terminal)",
+    )  # fmt: skip
+    p.add_argument(
+        "--no-progress", dest="progress", action="store_const", const=False,
+        help="never show progress bars",
+    )  # fmt: skip
+
+
+def _add_animation(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-animation", dest="animate", action="store_false",
+        help="skip the walking animation (GIF)",
+    )  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gzmp`` command."""
     parser = argparse.ArgumentParser(
-        prog="gzmp", description="General ZMP preview control for bipedal walking."
+        prog="gzmp",
+        description="General ZMP preview control for bipedal walking (Park & Youm): "
+        "pattern generation, closed-loop walks of a 12-dof biped in rapier, benchmarks.",
+        epilog="Configuration files are TOML; see examples/*.toml and `pydoc gzmp.config`.",
     )
     parser.add_argument("--version", action="version", version=f"gzmp {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     rep = sub.add_parser(
         "reproduce",
         help="run the paper's experiments on the packaged defaults",
         description="Generate the paper's Fig. 2 (table-cart) and Fig. 3 (general, λ_H = 10) "
-        "patterns for its walk, sweep λ_H, run the closed-loop walks of Figs. 5–10 on the "
-        "12-dof biped in the rapier simulator, and write logs (NAME.npz), PNGs, results.json "
-        "and summary.md.",
+        "patterns for its walk, sweep λ_H, draw the biped (Fig. 4), run the closed-loop walks "
+        "of Figs. 5–10 on the 12-dof biped in the rapier simulator, and write logs "
+        "(NAME.npz), PNGs, an animation (GIF), results.json and summary.md.",
     )
     rep.add_argument("--out", default="results", help="output folder (default: results)")
     rep.add_argument("--only", default=None, metavar="NAME", help="run only this walk")
     rep.add_argument(
         "--seed", default=None, type=int, help="seed of the random disturbance (default: 0)"
     )
+    _add_progress(rep)
+    _add_animation(rep)
     rep.set_defaults(func=_reproduce)
+
+    plan = sub.add_parser(
+        "plan",
+        help="generate the pattern of a walk described in a TOML file",
+        description="Read FILE.toml ([plan] footsteps, [generator] settings), generate the "
+        "COM/HAM pattern, and write it as .npz (plain numpy arrays) with a plot of the pattern "
+        "and of the footprints next to it.",
+    )
+    plan.add_argument("file", metavar="FILE.toml", help="configuration file")
+    plan.add_argument("--out", default="traj.npz", help="output .npz (default: traj.npz)")
+    plan.add_argument("--no-plot", dest="plot", action="store_false", help="skip the PNGs")
+    plan.set_defaults(func=_plan)
+
+    sim = sub.add_parser(
+        "simulate",
+        help="walk the TOML file's plan in closed loop on the 12-dof biped",
+        description="Read FILE.toml, run generator → pattern controller → rapier on biped12 "
+        "([walk] and [controller] settings), and write the 1 kHz log (.npz), metrics.json, "
+        "the walk's figures and an animation into a folder. Exit status 3 if the robot fell.",
+    )
+    sim.add_argument("file", metavar="FILE.toml", help="configuration file")
+    sim.add_argument("--out", default="walk", help="output folder (default: walk)")
+    _add_progress(sim)
+    _add_animation(sim)
+    sim.set_defaults(func=_simulate)
+
+    ben = sub.add_parser(
+        "bench",
+        help="measure the headline latencies on this machine",
+        description="Time the generator (step, run, gains), the dynamics (RNEA, ABA, batched "
+        "centroidal map), the simulator step and a closed-loop walk, from Python; prints a "
+        "table. `cargo bench` measures the Rust cores alone.",
+    )
+    ben.add_argument("--quick", action="store_true", help="fewer repetitions (noisier)")
+    ben.add_argument("--json", default=None, metavar="FILE", help="also write the numbers here")
+    _add_progress(ben)
+    ben.set_defaults(func=_bench)
     return parser
 
 
@@ -76,12 +199,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gzmp`` command."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    from gzmp.errors import InvalidArgumentError
+    from gzmp.errors import GzmpError
 
     try:
         return int(args.func(args))
-    except InvalidArgumentError as e:
-        parser.exit(2, f"gzmp: error: {e}\n")
+    except GzmpError as e:
+        # the caller's mistakes (ValueError subclasses) exit 2, like argparse's; others 1
+        parser.exit(2 if isinstance(e, ValueError) else 1, f"gzmp: error: {e}\n")
+    except KeyboardInterrupt:
+        parser.exit(130, "gzmp: interrupted\n")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ derive from :class:`ValueError`, so ``except ValueError`` works as it would for 
 from __future__ import annotations
 
 __all__ = [
+    "ConfigError",
     "EmptyQueueError",
     "GzmpError",
     "InternalError",
@@ -25,6 +26,11 @@ class GzmpError(Exception):
 
 class InvalidArgumentError(GzmpError, ValueError):
     """An argument has the wrong shape, type, sign or a non-finite value; the message names it."""
+
+
+class ConfigError(InvalidArgumentError):
+    """A configuration file (TOML) or mapping is wrong: a missing file, a misspelt key, a value of
+    the wrong type or out of range; the message names the file, the section and the key."""
 
 
 class NoStabilizingSolutionError(GzmpError, ValueError):

@@ -167,11 +167,8 @@ _FIGURES = {
 }
 
 
-def _save_log(log: dict[str, Any], path: pathlib.Path) -> None:
-    arrays = {k: np.asarray(v) for k, v in log.items() if isinstance(v, np.ndarray)}
-    arrays["fell_at"] = np.asarray(np.nan if log["fell_at"] is None else log["fell_at"])
-    arrays["settings_json"] = np.asarray(json.dumps(log["settings"]))
-    np.savez_compressed(path, **arrays)
+ANIMATED = "general_predicted_random"
+"""The walk ``reproduce`` animates."""
 
 
 def _summary_table(walks: dict[str, Any]) -> str:
@@ -199,12 +196,16 @@ def reproduce(
     *,
     only: str | None = None,
     seed: int | None = None,
-    progress: bool = False,
+    progress: bool | None = False,
+    animate: bool = True,
 ) -> dict[str, Any]:
     """Everything ``gzmp reproduce`` does: the patterns (Figs. 2–3, unless ``only`` names one
-    walk) and the walking experiments; writes ``NAME.npz`` logs, PNG figures,
-    ``results.json`` and ``summary.md`` into ``out``."""
-    from gzmp import walking
+    walk), the robot (Fig. 4) and the walking experiments (Figs. 5–10); writes ``NAME.npz``
+    logs, PNG figures, ``results.json`` and ``summary.md`` into ``out``, and with ``animate``
+    an animation ``walk_NAME.gif`` of :data:`ANIMATED` (or of ``only``).
+    ``progress``: progress bars on stderr (None: when stderr is a terminal)."""
+    from gzmp import animation, walking
+    from gzmp.models import biped12
 
     if only is not None and only not in walking.EXPERIMENTS:
         from gzmp.errors import InvalidArgumentError
@@ -232,8 +233,19 @@ def reproduce(
                 plan, log, out / f"footprints_{name}.png", f"Footprints: {label}"
             ),
         ]
+        if name == names[0]:
+            figs.append(
+                animation.plot_robot(
+                    biped12(), log["q"][0], out / "fig4_biped12.png",
+                    "Fig. 4: biped12 (12 dof, M = 16.424 kg) in its start pose",
+                )
+            )  # fmt: skip
+        if animate and name == (only or ANIMATED):
+            figs.append(
+                animation.write_walk_animation(log, plan, out / f"walk_{name}.gif", label, progress)
+            )
         results["figures"].extend(str(f) for f in figs)
-        _save_log(log, out / f"{name}.npz")
+        walking.save_log(log, out / f"{name}.npz")
         m["settings"] = log["settings"]
         results["walking"][name] = m
     summary = (

@@ -15,7 +15,8 @@ shank) cannot reach 0.15 m strides at the paper's 0.30 m, so every walk uses 0.2
 from __future__ import annotations
 
 import dataclasses
-import sys
+import json
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,12 +28,15 @@ from numpy.typing import NDArray
 from gzmp._gzmp import Generator, Model, Simulator, controller_defaults, walk
 from gzmp.errors import InvalidArgumentError
 from gzmp.footsteps import FootstepPlan
+from gzmp.progress import ProgressBar
 
 __all__ = [
     "EXPERIMENTS",
     "WalkExperiment",
     "metrics",
     "run",
+    "run_experiment",
+    "save_log",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -49,7 +53,8 @@ class WalkExperiment:
     feedback: str = "off"  # measured-ZMP feedback: "off", "raw" (the paper), "filtered"
     cutoff: float = 20.0  # [Hz] low-pass of the "filtered" feedback
     single_support_only: bool = True  # "filtered": feed back in single support only
-    push: float = 0.0  # [N] horizontal push (+x) at the hip ...
+    push: float = 0.0  # [N] horizontal push at the hip ...
+    push_angle: float = 0.0  # [rad] ... in the direction (cos, sin, 0): 0 forward, π/2 left ...
     push_start: float = 2.5  # [s] ... from
     push_end: float = 2.8  # [s] ... to
     random_amplitude: float = 0.0  # [N] footnote 4's random disturbance (0: none)
@@ -66,10 +71,12 @@ class WalkExperiment:
     sim_dt: float = 1e-3  # [s] simulator and controller period
     sim_iterations: int = 1  # rapier solver iterations (4 gives the same ZMP to 0.1 mm)
     controller: dict[str, Any] = field(default_factory=dict)  # overrides of controller_defaults()
+    footsteps: FootstepPlan | None = None  # the walk; None: the paper's, with n_steps steps
+    mass: float | None = None  # [kg] the generator's; None: the robot's (a mismatch if not)
 
     def plan(self) -> FootstepPlan:
-        """The footstep plan."""
-        return FootstepPlan(n_steps=self.n_steps)
+        """The footstep plan: ``footsteps``, or the paper's walk of ``n_steps`` steps."""
+        return self.footsteps if self.footsteps is not None else FootstepPlan(n_steps=self.n_steps)
 
 
 EXPERIMENTS: dict[str, WalkExperiment] = {
@@ -112,7 +119,10 @@ def _experiment(name: str, overrides: dict[str, Any]) -> WalkExperiment:
         raise InvalidArgumentError(
             f"unknown override(s) {unknown} for experiment {name!r}; known: {sorted(known)}"
         )
-    exp = dataclasses.replace(EXPERIMENTS[name], **overrides)
+    return dataclasses.replace(EXPERIMENTS[name], **overrides)
+
+
+def _validate(exp: WalkExperiment) -> None:
     if exp.generator not in ("table_cart", "general"):
         raise InvalidArgumentError(
             f"generator must be 'table_cart' or 'general', got {exp.generator!r}"
@@ -121,36 +131,50 @@ def _experiment(name: str, overrides: dict[str, Any]) -> WalkExperiment:
         raise InvalidArgumentError(
             "track_ham needs a HAM target: the general generator or the predicted momentum"
         )
-    return exp
+    if exp.footsteps is not None and not isinstance(exp.footsteps, FootstepPlan):
+        raise InvalidArgumentError(
+            f"footsteps must be a gzmp.FootstepPlan, got {type(exp.footsteps).__name__}"
+        )
 
 
-def _progress(name: str) -> Callable[[int, int], bool]:
+def _progress(bar: ProgressBar) -> Callable[[int, int], bool] | None:
+    if not bar.enabled:
+        return None
+
     def report(done: int, total: int) -> bool:
-        print(f"\r  {name}: {done / total:6.1%}", end="", file=sys.stderr, flush=True)
-        if done == total:
-            print(file=sys.stderr)
+        bar.update(done, total)
         return True
 
     return report
 
 
 def run(
-    name: str, *, progress: bool = False, **overrides: Any
+    name: str, *, progress: bool | None = False, **overrides: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Runs experiment ``name`` (a key of :data:`EXPERIMENTS`) with ``overrides`` of its
     fields; returns the log (arrays at the simulator's period, see ``gzmp._gzmp.walk``, plus
-    ``support_polygon_distance`` and the settings) and the metrics (:func:`metrics`)."""
+    ``support_polygon_distance`` and the settings) and the metrics (:func:`metrics`).
+    ``progress``: a progress bar on stderr (None: only when stderr is a terminal)."""
+    return run_experiment(_experiment(name, overrides), progress=progress)
+
+
+def run_experiment(
+    exp: WalkExperiment, *, progress: bool | None = False
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Runs one closed-loop walk on biped12 (any :class:`WalkExperiment`, e.g. from a
+    configuration file, :meth:`gzmp.config.Config.experiment`); returns ``(log, metrics)`` as
+    :func:`run` does."""
     from gzmp.models import biped12
     from gzmp.prediction import plan_with_predicted_momentum
 
-    exp = _experiment(name, overrides)
+    _validate(exp)
     model: Model = biped12()
     plan = exp.plan()
     gen = Generator(
         exp.generator,
         dt=exp.dt,
         com_height=exp.com_height,
-        mass=model.mass,
+        mass=model.mass if exp.mass is None else exp.mass,
         q_e=exp.q_e,
         r=exp.r,
         lambda_h=exp.lambda_h,
@@ -177,7 +201,8 @@ def run(
     sim = Simulator(model, dt=exp.sim_dt, iterations=exp.sim_iterations)
     if exp.push:
         sim.apply_force(
-            "pelvis", [exp.push, 0.0, 0.0], start=exp.push_start,
+            "pelvis", [exp.push * np.cos(exp.push_angle), exp.push * np.sin(exp.push_angle), 0.0],
+            start=exp.push_start,
             duration=exp.push_end - exp.push_start,
         )  # fmt: skip
     if exp.random_amplitude:
@@ -188,11 +213,15 @@ def run(
             seed=exp.seed,
         )
     feet = plan.swing_trajectories(exp.sim_dt)
-    log = walk(
-        model, gen, sim, zmp_ref, feet.left, feet.right, exp.com_height,
-        feedback=exp.feedback, cutoff=exp.cutoff, single_support_only=exp.single_support_only,
-        controller=controller, progress=_progress(name) if progress else None, **kwargs,
-    )  # fmt: skip
+    bar = ProgressBar(exp.name, enabled=progress)
+    try:
+        log = walk(
+            model, gen, sim, zmp_ref, feet.left, feet.right, exp.com_height,
+            feedback=exp.feedback, cutoff=exp.cutoff, single_support_only=exp.single_support_only,
+            controller=controller, progress=_progress(bar), **kwargs,
+        )  # fmt: skip
+    finally:
+        bar.close()
     log["support_polygon"], log["support_polygon_distance"] = support_distance(
         plan, log["t"], log["zmp"]
     )
@@ -203,6 +232,15 @@ def run(
     if prediction_info:
         m["prediction"] = prediction_info
     return log, m
+
+
+def save_log(log: dict[str, Any], path: str | os.PathLike[str]) -> None:
+    """Writes a walk log as ``.npz``: its arrays, ``fell_at`` (NaN: no fall) and
+    ``settings_json`` (the experiment's settings), loadable with plain numpy."""
+    arrays = {k: np.asarray(v) for k, v in log.items() if isinstance(v, np.ndarray)}
+    arrays["fell_at"] = np.asarray(np.nan if log["fell_at"] is None else log["fell_at"])
+    arrays["settings_json"] = np.asarray(json.dumps(log["settings"]))
+    np.savez_compressed(path, **arrays)
 
 
 def _edge_distance(polygon: FloatArray, p: FloatArray) -> float:

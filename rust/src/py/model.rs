@@ -425,6 +425,30 @@ impl PyModel {
     fn body_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         PyList::new(py, self.model.bodies.iter().map(|b| b.link_name.clone()))
     }
+    /// Parent of each body as an index into `body_names` (−1 for the root): the kinematic
+    /// tree, e.g. for drawing the links between body origins.
+    #[getter]
+    fn body_parents<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(
+            py,
+            self.model
+                .bodies
+                .iter()
+                .map(|b| b.parent.map_or(-1, |p| p as i64)),
+        )
+    }
+    /// Body each frame is attached to, as an index into `body_names` (−1: the world, for a
+    /// fixed-base model's root link).
+    #[getter]
+    fn frame_bodies<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(
+            py,
+            self.model
+                .frames
+                .iter()
+                .map(|f| f.body.map_or(-1, |b| b as i64)),
+        )
+    }
     /// Every URDF link, usable as a frame name.
     #[getter]
     fn frame_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
