@@ -18,8 +18,8 @@ step "cargo test"
 cargo test
 
 step "ruff"
-ruff check python tests benches
-ruff format --check python tests benches
+ruff check python tests benches scripts
+ruff format --check python tests benches scripts
 step "stubtest gzmp._gzmp against _gzmp.pyi"
 python -m mypy.stubtest gzmp._gzmp
 

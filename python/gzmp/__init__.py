@@ -29,6 +29,7 @@ from gzmp._gzmp import (
     walk,
 )
 from gzmp.errors import (
+    ConfigError,
     EmptyQueueError,
     GzmpError,
     InternalError,
@@ -40,8 +41,25 @@ from gzmp.errors import (
 )
 from gzmp.footsteps import FootstepPlan, paper_walk
 
+_SUBMODULES = (
+    "animation", "bench", "cli", "config", "experiments", "footsteps", "plotting", "prediction",
+    "progress", "scenario", "walking",
+)  # fmt: skip
+
+
+def __getattr__(name: str) -> object:
+    """Submodules load on first use (``gzmp.config``, ``gzmp.walking``, …): importing gzmp
+    stays fast and matplotlib is not imported until something is drawn."""
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f"gzmp.{name}")
+    raise AttributeError(f"module 'gzmp' has no attribute {name!r}")
+
+
 __all__ = [
     "MAX_PREVIEW_STEPS",
+    "ConfigError",
     "EmptyQueueError",
     "FootstepPlan",
     "Gains",

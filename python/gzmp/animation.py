@@ -141,7 +141,8 @@ def _view_axes(fig: Figure, *, walk: bool) -> dict[str, Axes]:
         slots = {"side": grid[0, 0], "front": grid[0, 1], "top": grid[0, 2]}
     axes = {key: fig.add_subplot(slot) for key, slot in slots.items()}
     labels = {"side": ("x [m]", "z [m]"), "front": ("y [m]", "z [m]"), "top": ("x [m]", "y [m]")}
-    titles = {"side": "side view", "front": "front view", "top": "top view: feet, ZMP and COM"}
+    titles = {"side": "side view", "front": "front view",
+              "top": "top view: feet, ZMP and COM" if walk else "top view"}  # fmt: skip
     for key, ax in axes.items():
         ax.set_xlabel(labels[key][0])
         ax.set_ylabel(labels[key][1])

@@ -1,0 +1,114 @@
+"""Drawing the robot from Model kinematics, the walk animation, and the progress bar."""
+
+from __future__ import annotations
+
+import io
+import pathlib
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import gzmp
+from gzmp import animation
+from gzmp.errors import InvalidArgumentError
+from gzmp.progress import ProgressBar, progress_default
+
+
+@pytest.fixture(scope="module")
+def model() -> gzmp.Model:
+    return gzmp.models.biped12()
+
+
+@pytest.fixture(scope="module")
+def short_walk() -> dict:
+    log, _ = gzmp.experiments.run("general_predicted", n_steps=1)
+    return log
+
+
+def test_skeleton_links_are_rigid_over_random_configurations(model: gzmp.Model) -> None:
+    qs = np.array([model.random_configuration(seed) for seed in range(20)])
+    skel = animation.skeleton(model, qs)
+    n_bodies = len(model.body_names)
+    assert skel.points.shape == (20, n_bodies + 2, 3)  # + the two sole frames
+    assert skel.segments.shape == (n_bodies - 1 + 2, 2)
+    lengths = np.linalg.norm(
+        skel.points[:, skel.segments[:, 0]] - skel.points[:, skel.segments[:, 1]], axis=2
+    )
+    np.testing.assert_allclose(lengths, lengths[:1].repeat(20, axis=0), atol=1e-12)
+    assert set(skel.sides.tolist()) == {1, -1}  # both legs coloured by side
+
+
+def test_sole_rectangles_match_the_frame_placement(model: gzmp.Model) -> None:
+    q = model.random_configuration(seed=3)
+    skel = animation.skeleton(model, q, sole_size=(0.2, 0.1))
+    placement = model.frame_placement(q, "l_sole")
+    corners = skel.soles[0, 0]
+    np.testing.assert_allclose(corners.mean(axis=0), placement[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(corners[0] - corners[1]), 0.1, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(corners[1] - corners[2]), 0.2, atol=1e-12)
+    with pytest.raises(InvalidArgumentError, match="no frame named 'toe'"):
+        animation.skeleton(model, q, soles=("toe",))
+
+
+def test_plot_robot_writes_a_png(model: gzmp.Model, tmp_path: pathlib.Path) -> None:
+    path = animation.plot_robot(model, model.neutral(), tmp_path / "robot.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_animation_has_one_frame_per_period(
+    model: gzmp.Model, short_walk: dict, tmp_path: pathlib.Path
+) -> None:
+    calls: list[tuple[int, int]] = []
+    path = animation.animate_walk(
+        model, short_walk, tmp_path / "w.gif", fps=5.0,
+        progress=lambda done, total: calls.append((done, total)),
+    )  # fmt: skip
+    n = len(short_walk["t"])
+    expected = len(range(0, n, round(1.0 / (5.0 * 1e-3))))
+    with Image.open(path) as gif:
+        assert gif.n_frames == expected and gif.size[0] > 300
+    assert calls[-1] == (expected, expected)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"path": "w.mp4"}, r"\.gif"), ({"fps": 0.0}, "fps"), ({"speed": -1.0}, "speed")],
+)
+def test_animation_refuses_bad_arguments(
+    model: gzmp.Model, short_walk: dict, tmp_path: pathlib.Path, kwargs: dict, match: str
+) -> None:
+    path = tmp_path / kwargs.pop("path", "w.gif")
+    with pytest.raises(InvalidArgumentError, match=match):
+        animation.animate_walk(model, short_walk, path, **kwargs)
+
+
+def test_animation_refuses_a_one_sample_log(model: gzmp.Model, tmp_path: pathlib.Path) -> None:
+    log = {"t": np.zeros(1), "q": model.neutral()[None]}
+    with pytest.raises(InvalidArgumentError, match="at least 2"):
+        animation.animate_walk(model, log, tmp_path / "w.gif")
+
+
+def test_progress_bar_draws_only_when_enabled(monkeypatch: pytest.MonkeyPatch) -> None:
+    shown = io.StringIO()
+    bar = ProgressBar("job", enabled=True, stream=shown)
+    bar.update(1, 4)
+    bar.update(4, 4)
+    bar.close()
+    text = shown.getvalue()
+    assert "job [" in text and "100%" in text and text.endswith("\n")
+    hidden = io.StringIO()
+    bar = ProgressBar("job", enabled=False, stream=hidden)
+    bar.update(4, 4)
+    bar.close()
+    assert hidden.getvalue() == ""
+    assert not progress_default(io.StringIO())  # not a terminal: off by default
+    monkeypatch.setenv("GZMP_NO_PROGRESS", "1")
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    assert not progress_default(Tty())
+    monkeypatch.setenv("GZMP_NO_PROGRESS", "0")
+    assert progress_default(Tty())
