@@ -61,9 +61,12 @@ def test_animation_has_one_frame_per_period(
 ) -> None:
     calls: list[tuple[int, int]] = []
     path = animation.animate_walk(
-        model, short_walk, tmp_path / "w.gif", fps=5.0,
+        model,
+        short_walk,
+        tmp_path / "w.gif",
+        fps=5.0,
         progress=lambda done, total: calls.append((done, total)),
-    )  # fmt: skip
+    )
     n = len(short_walk["t"])
     expected = len(range(0, n, round(1.0 / (5.0 * 1e-3))))
     with Image.open(path) as gif:

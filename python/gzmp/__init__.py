@@ -37,6 +37,7 @@ from gzmp.errors import (
     InvalidModelError,
     NoStabilizingSolutionError,
     NotConvergedError,
+    RobotFellError,
     SimulationDivergedError,
 )
 from gzmp.footsteps import FootstepPlan, paper_walk
@@ -72,6 +73,7 @@ __all__ = [
     "NoStabilizingSolutionError",
     "NotConvergedError",
     "PatternSample",
+    "RobotFellError",
     "SimulationDivergedError",
     "Simulator",
     "Trajectory",

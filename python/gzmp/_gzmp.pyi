@@ -579,3 +579,6 @@ def walk(
     (N, 2, 3), contact (N, 2), external_force, plus dt, max_base_residual, fell_at,
     stop_reason, wall_seconds. ``progress(done, total)`` is called every simulated second;
     returning False stops the walk."""
+
+def _panic_for_tests(message: str) -> None:
+    """Panics inside the Rust guard; raises ``InternalError`` (for the tests)."""

@@ -76,8 +76,9 @@ def skeleton(
     missing = [s for s in soles if s not in frame_names]
     if missing:
         raise InvalidArgumentError(f"soles: no frame named {missing[0]!r} in model {model.name!r}")
-    extra = [(f, b) for f, b in zip(frame_names, frame_bodies, strict=True)
-             if f not in bodies and b >= 0]  # fmt: skip
+    extra = [
+        (f, b) for f, b in zip(frame_names, frame_bodies, strict=True) if f not in bodies and b >= 0
+    ]
     names = bodies + [f for f, _ in extra]
     points = np.stack([model.frame_placement(q, n)[:, :3, 3] for n in names], axis=1)
     segments = [(p, b) for b, p in enumerate(parents) if p >= 0]
@@ -141,8 +142,11 @@ def _view_axes(fig: Figure, *, walk: bool) -> dict[str, Axes]:
         slots = {"side": grid[0, 0], "front": grid[0, 1], "top": grid[0, 2]}
     axes = {key: fig.add_subplot(slot) for key, slot in slots.items()}
     labels = {"side": ("x [m]", "z [m]"), "front": ("y [m]", "z [m]"), "top": ("x [m]", "y [m]")}
-    titles = {"side": "side view", "front": "front view",
-              "top": "top view: feet, ZMP and COM" if walk else "top view"}  # fmt: skip
+    titles = {
+        "side": "side view",
+        "front": "front view",
+        "top": "top view: feet, ZMP and COM" if walk else "top view",
+    }
     for key, ax in axes.items():
         ax.set_xlabel(labels[key][0])
         ax.set_ylabel(labels[key][1])
@@ -200,8 +204,11 @@ def plot_robot(
         ax.plot(com[h], com[v], marker="o", color="tab:blue", markersize=7, label="COM")
     _apply_limits(axes, _limits(skel))
     axes["side"].legend(loc="upper right", fontsize="small")
-    fig.suptitle(title or f"{model.name}: {model.nv - 6 if model.floating_base else model.nv} "
-                 f"joints, M = {model.mass:.3f} kg")  # fmt: skip
+    fig.suptitle(
+        title
+        or f"{model.name}: {model.nv - 6 if model.floating_base else model.nv} "
+        f"joints, M = {model.mass:.3f} kg"
+    )
     out = pathlib.Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, format="png", dpi=dpi)
@@ -256,8 +263,9 @@ def animate_walk(
         _draw_feet(axes["top"], plan)
     robots = [_RobotArtist(axes[v], skel, v) for v in ("side", "front", "top")]
     top = axes["top"]
-    (ref_line,) = top.plot([], [], color="black", linestyle="--", linewidth=1.0,
-                           label="ZMP reference")  # fmt: skip
+    (ref_line,) = top.plot(
+        [], [], color="black", linestyle="--", linewidth=1.0, label="ZMP reference"
+    )
     (zmp_line,) = top.plot([], [], color="tab:red", linewidth=0.8, label="ZMP (measured)")
     (com_line,) = top.plot([], [], color="tab:blue", linewidth=1.2, label="COM")
     top.legend(loc="upper left", fontsize="x-small", ncols=3)
@@ -270,8 +278,15 @@ def animate_walk(
             ax.plot([], [], "^", color="tab:red", markersize=6)[0],  # measured ZMP on the ground
             h,
         )
-    push_text = axes["side"].text(0.01, 0.95, "", transform=axes["side"].transAxes, va="top",
-                                  color="darkgoldenrod", fontsize="small")  # fmt: skip
+    push_text = axes["side"].text(
+        0.01,
+        0.95,
+        "",
+        transform=axes["side"].transAxes,
+        va="top",
+        color="darkgoldenrod",
+        fontsize="small",
+    )
     heading = fig.suptitle("")
     name = title or "closed-loop walk"
 
@@ -317,8 +332,14 @@ def animate_walk(
         if progress is not None:
             progress(k + 1, len(frames))
     out.parent.mkdir(parents=True, exist_ok=True)
-    images[0].save(out, save_all=True, append_images=images[1:], duration=round(1000 / fps),
-                   loop=0, optimize=False)  # fmt: skip
+    images[0].save(
+        out,
+        save_all=True,
+        append_images=images[1:],
+        duration=round(1000 / fps),
+        loop=0,
+        optimize=False,
+    )
     return out
 
 

@@ -131,8 +131,11 @@ class PushConfig:
     end: float = 2.8  # [s]
 
     def __post_init__(self) -> None:
-        _require(self.force >= 0.0, "force", f"must be >= 0 (use angle for the direction), "
-                 f"got {self.force}")  # fmt: skip
+        _require(
+            self.force >= 0.0,
+            "force",
+            f"must be >= 0 (use angle for the direction), got {self.force}",
+        )
         _require(self.start >= 0.0, "start", f"must be >= 0, got {self.start}")
         _require(
             self.end > self.start, "end", f"must be after start = {self.start}, got {self.end}"
@@ -181,8 +184,9 @@ class WalkConfig:
         )
         _require(self.cutoff > 0.0, "cutoff", f"must be positive, got {self.cutoff}")
         _require(self.sim_dt > 0.0, "sim_dt", f"must be positive, got {self.sim_dt}")
-        _require(self.sim_iterations >= 1, "sim_iterations",
-                 f"must be >= 1, got {self.sim_iterations}")  # fmt: skip
+        _require(
+            self.sim_iterations >= 1, "sim_iterations", f"must be >= 1, got {self.sim_iterations}"
+        )
 
 
 @dataclass(frozen=True)

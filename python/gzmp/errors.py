@@ -16,6 +16,7 @@ __all__ = [
     "InvalidModelError",
     "NoStabilizingSolutionError",
     "NotConvergedError",
+    "RobotFellError",
     "SimulationDivergedError",
 ]
 
@@ -55,3 +56,19 @@ class EmptyQueueError(GzmpError, ValueError):
 
 class InternalError(GzmpError, RuntimeError):
     """A bug in gzmp (a Rust panic caught at the boundary). Please report it."""
+
+
+class RobotFellError(GzmpError, RuntimeError):
+    """The robot fell during a closed-loop walk (asked for with ``raise_on_fall=True``).
+
+    Attributes: ``time`` [s] when the fall was detected, ``reason`` (which criterion: COM
+    height, pelvis tilt, a diverged simulation, or the ZMP off the support polygon), and the
+    ``log`` and ``metrics`` of the walk up to then.
+    """
+
+    def __init__(self, time: float, reason: str, log: object = None, metrics: object = None):
+        super().__init__(f"the robot fell at t = {time:.3f} s: {reason}")
+        self.time = time
+        self.reason = reason
+        self.log = log
+        self.metrics = metrics

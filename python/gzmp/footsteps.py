@@ -189,6 +189,10 @@ def _bump(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     return h, dh, ddh
 
 
+MAX_SAMPLES = 50_000_000
+"""Most samples a plan is cut into (400 MB per (N, 2) float64 array; about 69 h at 5 ms)."""
+
+
 @dataclass(frozen=True)
 class FootstepPlan:
     """A straight or turning walk; the module docstring gives placement and timing.
@@ -286,8 +290,15 @@ class FootstepPlan:
         return dt
 
     def samples(self, dt: float) -> int:
-        """Number of samples N = round(duration / dt) at period ``dt`` [s]."""
-        return round(self.duration / self._check_dt(dt))
+        """Number of samples N = round(duration / dt) at period ``dt`` [s] (at most
+        :data:`MAX_SAMPLES`)."""
+        n = round(self.duration / self._check_dt(dt))
+        if n > MAX_SAMPLES:
+            raise InvalidArgumentError(
+                f"dt = {dt} s samples the {self.duration} s plan {n:.3g} times; at most "
+                f"{MAX_SAMPLES} samples (use a larger dt or a shorter plan)"
+            )
+        return n
 
     def sample_times(self, dt: float) -> FloatArray:
         """``(N,)`` [s] sample times t_k = k * dt, k = 0..N-1."""

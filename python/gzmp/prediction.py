@@ -90,7 +90,8 @@ def plan_with_predicted_momentum(
             changes.append(change)
             if change < tolerance:
                 return PredictedPlan(pattern, prediction, passes, changes)
+    last = f"last change of the ZMP offset {changes[-1]:.2e} m" if changes else "no change yet"
     raise NotConvergedError(
-        f"the momentum prediction did not settle in {max_passes} passes "
-        f"(last change of the ZMP offset {changes[-1] if changes else float('nan'):.2e} m)"
+        f"the momentum prediction did not settle within max_passes = {max_passes} passes "
+        f"({last}, tolerance = {tolerance:.1e} m); raise max_passes or tolerance"
     )

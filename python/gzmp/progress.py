@@ -32,9 +32,13 @@ class ProgressBar:
     """
 
     def __init__(
-        self, label: str, *, enabled: bool | None = None, stream: TextIO | None = None,
+        self,
+        label: str,
+        *,
+        enabled: bool | None = None,
+        stream: TextIO | None = None,
         width: int = 30,
-    ) -> None:  # fmt: skip
+    ) -> None:
         self.stream = sys.stderr if stream is None else stream
         self.enabled = progress_default(self.stream) if enabled is None else bool(enabled)
         self.label = label

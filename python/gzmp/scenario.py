@@ -17,9 +17,19 @@ from gzmp.config import Config
 __all__ = ["plan", "simulate"]
 
 _PATTERN_FIELDS = (
-    "time", "zmp_ref", "zmp", "zmp_offset", "com", "com_vel", "com_acc", "ham", "ham_rate",
-    "state", "input", "error_sum",
-)  # fmt: skip
+    "time",
+    "zmp_ref",
+    "zmp",
+    "zmp_offset",
+    "com",
+    "com_vel",
+    "com_acc",
+    "ham",
+    "ham_rate",
+    "state",
+    "input",
+    "error_sum",
+)
 
 
 def _config_json(config: Config) -> str:
@@ -47,17 +57,23 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
 
         planned = plan_with_predicted_momentum(biped12(), gen, config.plan)
         traj = planned.pattern
-        extra = {f"predicted_{k}": np.asarray(planned.prediction[k])
-                 for k in ("ham", "ham_rate", "zmp_offset")}  # fmt: skip
+        extra = {
+            f"predicted_{k}": np.asarray(planned.prediction[k])
+            for k in ("ham", "ham_rate", "zmp_offset")
+        }
     else:
         traj = gen.run(config.plan.zmp_reference(gen.dt))
     steps = config.plan.footsteps()
     arrays = {name: np.asarray(getattr(traj, name)) for name in _PATTERN_FIELDS} | extra
     np.savez_compressed(
-        out, **arrays,
-        footstep_position=steps.position, footstep_yaw=steps.yaw, footstep_side=steps.side,
-        footstep_time=steps.time, config_json=np.asarray(_config_json(config)),
-    )  # fmt: skip
+        out,
+        **arrays,
+        footstep_position=steps.position,
+        footstep_yaw=steps.yaw,
+        footstep_side=steps.side,
+        footstep_time=steps.time,
+        config_json=np.asarray(_config_json(config)),
+    )
     err = traj.zmp - traj.zmp_ref
     summary: dict[str, Any] = {
         "name": config.name,
@@ -101,8 +117,7 @@ def simulate(
     log, metrics = walking.run_experiment(exp, progress=progress)
     name = config.name
     log_path = out / f"{name}.npz"
-    walking.save_log({**log, "settings": {**log["settings"], "config": config.to_dict()}},
-                     log_path)  # fmt: skip
+    walking.save_log({**log, "settings": {**log["settings"], "config": config.to_dict()}}, log_path)
     files = [
         log_path,
         plotting.plot_walk(log, out / f"walk_{name}.png", f"Closed-loop walk: {name}"),

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gzmp._gzmp import Generator, Model, Simulator, controller_defaults, walk
-from gzmp.errors import InvalidArgumentError
+from gzmp.errors import InvalidArgumentError, RobotFellError
 from gzmp.footsteps import FootstepPlan
 from gzmp.progress import ProgressBar
 
@@ -73,6 +73,7 @@ class WalkExperiment:
     controller: dict[str, Any] = field(default_factory=dict)  # overrides of controller_defaults()
     footsteps: FootstepPlan | None = None  # the walk; None: the paper's, with n_steps steps
     mass: float | None = None  # [kg] the generator's; None: the robot's (a mismatch if not)
+    outside_support_limit: float = 0.1  # [s] measured ZMP off the planned support this long: a fall
 
     def plan(self) -> FootstepPlan:
         """The footstep plan: ``footsteps``, or the paper's walk of ``n_steps`` steps."""
@@ -131,6 +132,10 @@ def _validate(exp: WalkExperiment) -> None:
         raise InvalidArgumentError(
             "track_ham needs a HAM target: the general generator or the predicted momentum"
         )
+    if not exp.outside_support_limit > 0.0:
+        raise InvalidArgumentError(
+            f"outside_support_limit must be positive [s], got {exp.outside_support_limit}"
+        )
     if exp.footsteps is not None and not isinstance(exp.footsteps, FootstepPlan):
         raise InvalidArgumentError(
             f"footsteps must be a gzmp.FootstepPlan, got {type(exp.footsteps).__name__}"
@@ -159,11 +164,13 @@ def run(
 
 
 def run_experiment(
-    exp: WalkExperiment, *, progress: bool | None = False
+    exp: WalkExperiment, *, progress: bool | None = False, raise_on_fall: bool = False
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Runs one closed-loop walk on biped12 (any :class:`WalkExperiment`, e.g. from a
     configuration file, :meth:`gzmp.config.Config.experiment`); returns ``(log, metrics)`` as
-    :func:`run` does."""
+    :func:`run` does. A fall ends the walk and is reported in the metrics (``fell``,
+    ``fell_at_s``, ``stop_reason``), or raised as :class:`gzmp.errors.RobotFellError` with
+    ``raise_on_fall``."""
     from gzmp.models import biped12
     from gzmp.prediction import plan_with_predicted_momentum
 
@@ -231,6 +238,10 @@ def run_experiment(
     m = metrics(log, exp)
     if prediction_info:
         m["prediction"] = prediction_info
+    if m["fell"] and log["fell_at"] is None:  # detected from the log (ZMP off the support)
+        log["fell_at"], log["stop_reason"] = m["fell_at_s"], m["stop_reason"]
+    if raise_on_fall and m["fell"]:
+        raise RobotFellError(m["fell_at_s"], m["stop_reason"], log, m)
     return log, m
 
 
@@ -273,6 +284,19 @@ def support_distance(
     return polygons, distance
 
 
+def _longest_outside(t: FloatArray, distance: FloatArray) -> tuple[float, float]:
+    """Start [s] and length [s] of the longest stretch with the measured ZMP outside the planned
+    support polygon or without ground contact (distance <= 0 or NaN)."""
+    outside = ~(np.asarray(distance) > 0.0)
+    if not outside.any():
+        return 0.0, 0.0
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    edges = np.diff(np.concatenate([[0], outside.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    k = int(np.argmax(ends - starts))
+    return float(t[starts[k]]), float((ends[k] - starts[k]) * dt)
+
+
 def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
     """The numbers of ``results.json`` for one walk (errors in m, angles in degrees)."""
     t = log["t"]
@@ -291,6 +315,14 @@ def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
         e = zmp[sel] - ref[sel]
         return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else float("nan")
 
+    fell_at, stop_reason = log["fell_at"], log["stop_reason"]
+    outside_start, outside_s = _longest_outside(t, log["support_polygon_distance"])
+    if fell_at is None and outside_s > exp.outside_support_limit:
+        fell_at = outside_start + exp.outside_support_limit
+        stop_reason = (
+            f"the measured ZMP left the support polygon (or contact was lost) at "
+            f"t = {outside_start:.3f} s for {outside_s:.3f} s (limit {exp.outside_support_limit} s)"
+        )
     out: dict[str, Any] = {
         "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
         "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)],
@@ -300,9 +332,10 @@ def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
         "com_error_max_m": float(np.abs(com_err).max()),
         "pelvis_tilt_max_deg": float(tilt.max()),
         "ham_max": float(np.abs(log["ham"]).max()),
-        "fell": log["fell_at"] is not None,
-        "fell_at_s": log["fell_at"],
-        "stop_reason": log["stop_reason"],
+        "fell": fell_at is not None,
+        "fell_at_s": fell_at,
+        "stop_reason": stop_reason,
+        "outside_support_max_s": outside_s,
         "simulated_s": simulated,
         "planned_s": duration,
         "wall_s": log["wall_seconds"],

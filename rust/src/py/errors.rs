@@ -74,3 +74,11 @@ pub fn guarded_detached<T: Send>(
         Err(panic) => std::panic::resume_unwind(panic),
     })
 }
+
+/// Panics inside the guard: lets the tests check that a Rust panic reaches Python as
+/// `gzmp.errors.InternalError` and leaves the interpreter running (never called otherwise).
+#[pyfunction]
+#[pyo3(name = "_panic_for_tests")]
+pub fn py_panic_for_tests(py: Python<'_>, message: String) -> PyResult<()> {
+    guarded(py, || -> crate::Result<()> { panic!("{message}") })
+}

@@ -120,6 +120,21 @@ impl PyGains {
 }
 
 /// ZMP preview-control pattern generator (Kajita's table-cart or Park & Youm's general model).
+///
+/// `model="table_cart"`: Kajita's cart model, state X = (r, ṙ, r̈), input jerk.
+/// `model="general"`: Park & Youm's model, X = (r, ṙ, H, r̈, Ḣ), input (jerk, Ḧ), output
+/// p = r − (z_c/g) r̈ + S Ḣ/(M g). Every block is 2-D (x, y); SI units.
+///
+/// Arguments: `dt` [s] sampling period, `com_height` z_c [m], `mass` M [kg], `gravity` g
+/// [m/s²], `preview_steps` N_L (default round(2 s / dt), two 1 s walking steps).
+/// Weights: `q_e` on the ZMP error (scalar or (2, 2), default I), `r` on the input increment
+/// (scalar or (nu, nu), default 1e-6 I), `lambda_h` for the paper's Q_x = diag{0, 0, λ_H I, 0, 0}
+/// or a full `q_x` (nx, nx). Gains are solved once per configuration and cached.
+///
+/// Batch: `run(zmp_ref (N, 2))` → `Trajectory`. Online (1 kHz loops): `reset`, `push`,
+/// `replace`, `truncate`, then `step(measured_zmp=None)` → `PatternSample` per tick.
+/// Errors: `InvalidArgumentError` naming the argument, `NoStabilizingSolutionError` (e.g.
+/// λ_H = 0), both `ValueError`s.
 #[pyclass(module = "gzmp._gzmp", name = "Generator", frozen)]
 pub struct PyGenerator {
     gains: Arc<PreviewGains>,

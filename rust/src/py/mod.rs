@@ -26,5 +26,6 @@ fn _gzmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(prediction::py_predict_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_walk, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_controller_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(errors::py_panic_for_tests, m)?)?;
     Ok(())
 }

@@ -218,6 +218,21 @@ impl PyModel {
         // Split only batches worth a few milliseconds: a spawned thread may wait a time slice
         // for a core (e.g. behind BLAS threads spinning in the same process).
         const PARALLEL_FROM: usize = 4096;
+
+        /// Worker threads of a large batch: `GZMP_NUM_THREADS` when set to a positive integer, else
+        /// the machine's parallelism (at most 8). Results do not depend on it: every state is computed
+        /// by the same code whichever thread takes it.
+        fn batch_threads() -> usize {
+            std::env::var("GZMP_NUM_THREADS")
+                .ok()
+                .and_then(|s| s.trim().parse::<usize>().ok())
+                .filter(|&n| n > 0)
+                .unwrap_or_else(|| {
+                    std::thread::available_parallelism()
+                        .map_or(1, |n| n.get())
+                        .min(8)
+                })
+        }
         let items = batch.unwrap_or(1);
         let model = &*self.model;
         let n_args = args.len();
@@ -259,9 +274,7 @@ impl PyModel {
             r
         } else {
             let threads = if items >= PARALLEL_FROM {
-                std::thread::available_parallelism()
-                    .map_or(1, |n| n.get())
-                    .min(8)
+                batch_threads()
             } else {
                 1
             };

@@ -1,0 +1,147 @@
+"""Fuzzing the URDF loader with a hypothesis corpus of mutated URDFs: every document either
+loads into a usable model or raises :class:`gzmp.InvalidModelError` (never a crash, a hang or
+another exception); very large documents load in bounded time or are refused by size.
+
+The mutations start from the packaged biped12.urdf: byte-range deletions and duplications,
+numbers replaced by NaN, negative, huge or non-numeric text, tag and attribute names changed,
+truncation, and random bytes. The count of documents tried is printed at the end of the run.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import gzmp
+from conftest import count_input, count_refused
+from gzmp.errors import InvalidModelError
+
+BIPED = gzmp.models.biped12_path().read_text()
+NUMBERS = [m.span() for m in re.finditer(r"-?\d+\.?\d*(?:e-?\d+)?", BIPED)]
+NAMES = [m.span(1) for m in re.finditer(r"<(\w+)", BIPED)]
+ATTRIBUTES = [m.span(1) for m in re.finditer(r"\s(\w+)=\"", BIPED)]
+
+FUZZ = settings(
+    max_examples=300,
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+
+@st.composite
+def mutated_urdf(draw: st.DrawFn) -> str:
+    text = BIPED
+    for _ in range(draw(st.integers(1, 4))):
+        kind = draw(
+            st.sampled_from(
+                [
+                    "number",
+                    "number",
+                    "name",
+                    "attribute",
+                    "delete",
+                    "duplicate",
+                    "truncate",
+                    "bytes",
+                ]
+            )
+        )
+        if kind == "number":
+            a, b = draw(st.sampled_from(NUMBERS))
+            value = draw(
+                st.sampled_from(
+                    [
+                        "nan",
+                        "-1",
+                        "-0.5",
+                        "1e308",
+                        "-1e308",
+                        "inf",
+                        "",
+                        "x",
+                        "0",
+                        "1e-300",
+                        "3 4",
+                        "0x10",
+                    ]
+                )
+            )
+            text = text[:a] + value + text[b:] if b <= len(text) else text
+        elif kind in ("name", "attribute"):
+            a, b = draw(st.sampled_from(NAMES if kind == "name" else ATTRIBUTES))
+            new = draw(st.sampled_from(["link", "joint", "robot", "inertial", "origin", "x", ""]))
+            text = text[:a] + new + text[b:] if b <= len(text) else text
+        elif kind == "delete" and text:
+            a = draw(st.integers(0, len(text) - 1))
+            text = text[:a] + text[a + draw(st.integers(1, 400)) :]
+        elif kind == "duplicate" and text:
+            a = draw(st.integers(0, len(text) - 1))
+            b = a + draw(st.integers(1, 2000))
+            text = text[:b] + text[a:b] + text[b:]
+        elif kind == "truncate":
+            text = text[: draw(st.integers(0, len(text)))]
+        else:
+            a = draw(st.integers(0, len(text)))
+            junk = draw(st.binary(max_size=8)).decode("latin-1")
+            text = text[:a] + junk + text[a:]
+    return text
+
+
+@FUZZ
+@given(xml=mutated_urdf(), floating=st.booleans())
+def test_mutated_urdf_loads_or_is_refused_clearly(xml: str, floating: bool) -> None:
+    count_input("Model.from_urdf_string")
+    try:
+        model = gzmp.Model.from_urdf_string(xml, floating_base=floating)
+    except InvalidModelError as e:
+        count_refused("Model.from_urdf_string")
+        assert str(e) and "\n" not in str(e).strip()[:200]
+        return
+    q = model.neutral()
+    assert np.isfinite(model.mass) and model.mass > 0
+    out = model.rnea(q, np.zeros(model.nv), np.zeros(model.nv))
+    assert np.all(np.isfinite(out))
+
+
+def chain_urdf(n: int) -> str:
+    links = [
+        '<link name="l0"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    ]
+    joints = []
+    for i in range(1, n):
+        links.append(
+            f'<link name="l{i}"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" '
+            f'izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        )
+        joints.append(
+            f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
+            f'<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>'
+            f'<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        )
+    return f'<robot name="chain{n}">{"".join(links)}{"".join(joints)}</robot>'
+
+
+def test_a_urdf_with_thousands_of_links_loads(capsys: pytest.CaptureFixture[str]) -> None:
+    xml = chain_urdf(5000)
+    t0 = time.perf_counter()
+    model = gzmp.Model.from_urdf_string(xml, floating_base=False)
+    elapsed = time.perf_counter() - t0
+    assert model.nv == 4999 and model.mass == pytest.approx(4999.0)
+    tau = model.rnea(model.neutral(), np.zeros(model.nv), np.zeros(model.nv))
+    assert np.all(np.isfinite(tau))
+    with capsys.disabled():
+        print(f"\n  5,000-link chain: loaded in {elapsed:.3f} s ({len(xml) / 1e6:.1f} MB of XML)")
+
+
+def test_a_urdf_past_the_link_limit_is_refused_by_size() -> None:
+    many = "".join(f'<link name="l{i}"/>' for i in range(100_001))
+    with pytest.raises(InvalidModelError, match="100001 links; at most 100000"):
+        gzmp.Model.from_urdf_string(f'<robot name="huge">{many}</robot>')
