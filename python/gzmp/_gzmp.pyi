@@ -16,6 +16,7 @@ __all__ = [
     "Simulator",
     "Trajectory",
     "__version__",
+    "_panic_for_tests",
     "controller_defaults",
     "predict_momentum",
     "walk",
