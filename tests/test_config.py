@@ -12,7 +12,11 @@ import gzmp
 from gzmp import config
 from gzmp.errors import ConfigError, InvalidArgumentError
 
-EXAMPLES = sorted((pathlib.Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+EXAMPLES = [  # plain configurations; the sweep and tune files are tested in test_sweeps.py
+    p
+    for p in sorted((pathlib.Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+    if "[sweep" not in p.read_text() and "[tune" not in p.read_text()
+]
 
 
 def write(tmp_path: pathlib.Path, text: str) -> pathlib.Path:

@@ -44,17 +44,20 @@ from gzmp.footsteps import FootstepPlan, paper_walk
 
 _SUBMODULES = (
     "animation", "bench", "cli", "config", "experiments", "footsteps", "plotting", "prediction",
-    "progress", "scenario", "walking",
+    "progress", "scenario", "sweeps", "tuning", "walking",
 )  # fmt: skip
+_FUNCTIONS = {"sweep": "gzmp.sweeps", "tune": "gzmp.tuning"}
 
 
 def __getattr__(name: str) -> object:
     """Submodules load on first use (``gzmp.config``, ``gzmp.walking``, …): importing gzmp
     stays fast and matplotlib is not imported until something is drawn."""
-    if name in _SUBMODULES:
-        import importlib
+    import importlib
 
+    if name in _SUBMODULES:
         return importlib.import_module(f"gzmp.{name}")
+    if name in _FUNCTIONS:  # gzmp.sweep(...), gzmp.tune(...)
+        return getattr(importlib.import_module(_FUNCTIONS[name]), name)
     raise AttributeError(f"module 'gzmp' has no attribute {name!r}")
 
 

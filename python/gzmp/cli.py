@@ -3,7 +3,9 @@
 * ``gzmp reproduce`` — the paper's experiments on the packaged defaults;
 * ``gzmp plan FILE.toml --out traj.npz`` — the pattern of a walk of your own;
 * ``gzmp simulate FILE.toml --out DIR`` — the same walk, closed loop on biped12;
-* ``gzmp bench`` — the headline latencies on this machine.
+* ``gzmp bench`` — the headline latencies on this machine;
+* ``gzmp sweep FILE.toml --out DIR`` — many walks over configuration overrides (local or Ray);
+* ``gzmp tune FILE.toml --out DIR`` — weight tuning with Optuna, the Pareto front.
 
 Configuration files: :mod:`gzmp.config`; examples under ``examples/``.
 """
@@ -47,9 +49,13 @@ def _print_patterns(results: dict[str, Any]) -> None:
             f"RMS = {1e3 * m['zmp_error_rms_m']:.2f} mm, max |H| = {m['ham_max']:.2e} kg·m²/s, "
             f"run {1e3 * m['run_seconds']:.2f} ms"
         )
-    print("  λ_H sweep (general): " + ", ".join(
-        f"λ_H={row['lambda_h']:g}: max|H|={row['ham_max']:.2e}" for row in results["lambda_sweep"]
-    ))  # fmt: skip
+    print(
+        "  λ_H sweep (general): "
+        + ", ".join(
+            f"λ_H={row['lambda_h']:g}: max|H|={row['ham_max']:.2e}"
+            for row in results["lambda_sweep"]
+        )
+    )
     mp = results["momentum_prediction"]
     print(
         f"  legs' momentum predicted on biped12 (z_c = {mp['com_height_m']} m): "
@@ -111,22 +117,123 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import pathlib
+
+    from gzmp import plotting, sweeps
+
+    spec = sweeps.load_spec(args.file)
+    rows = sweeps.sweep(
+        spec["base"],
+        spec["grid"],
+        random=spec["random"],
+        samples=spec["samples"],
+        seed=spec["seed"],
+        out=args.out,
+        backend=args.backend,
+        workers=args.workers,
+        ray_address=args.ray_address,
+        progress=args.progress,
+    )
+    failed = [r for r in rows if r["error"]]
+    fell = [r for r in rows if r["fell"]]
+    wall = sum(r["wall_s"] for r in rows)
+    print(f"{len(rows)} runs ({len(fell)} fell, {len(failed)} invalid), {wall:.1f} s of walks")
+    print(
+        f"  wrote {args.out}/rows.csv"
+        + (" and rows.parquet" if (pathlib.Path(args.out) / "rows.parquet").exists() else "")
+    )
+    numeric = [k for k in spec["grid"] if all(isinstance(v, int | float) for v in spec["grid"][k])]
+    if numeric and len(failed) < len(rows):
+        key = numeric[0]
+        png = plotting.plot_sweep(rows, key, pathlib.Path(args.out) / "sweep.png")
+        print(f"  wrote {png}")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from gzmp import sweeps, tuning
+
+    spec = sweeps.load_spec(args.file)
+    t = dict(spec["tune"])
+    known = {"space", "seeds", "trials", "ham_bound", "study_name", "sampler_seed"}
+    unknown = sorted(set(t) - known)
+    if unknown:
+        from gzmp.errors import ConfigError
+
+        raise ConfigError(
+            f"{args.file}: [tune]: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}"
+        )
+    for key in ("seeds", "trials", "ham_bound"):
+        if getattr(args, key) is not None:
+            t[key] = getattr(args, key)
+    result = tuning.tune(
+        spec["base"],
+        out=args.out,
+        backend=args.backend,
+        workers=args.workers,
+        ray_address=args.ray_address,
+        progress=args.progress,
+        **t,
+    )
+    print(
+        f"{len(result.trials)} trials, {sum(x['feasible'] for x in result.trials)} feasible, "
+        f"{len(result.pareto)} on the Pareto front"
+    )
+    if result.best is not None:
+        b = result.best
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in b["params"].items())
+        print(
+            f"  best: {params}: worst ZMP error {1e3 * b['zmp_error_max_m']:.2f} mm, "
+            f"pattern max |H| {b['pattern_ham_max']:.2e} kg·m²/s"
+        )
+    print(f"  wrote {args.out}/trials.json, {args.out}/pareto.png, {args.out}/study.db")
+    return 0
+
+
+def _add_backend(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE.toml", help="configuration with a [sweep] table")
+    p.add_argument("--out", required=True, help="output folder (a rerun resumes it)")
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or a Ray cluster",
+    )
+    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: cores)")
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="address of a running Ray cluster (default: start one locally)",
+    )
+    _add_progress(p)
+
+
 def _add_progress(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--progress", dest="progress", action="store_const", const=True, default=None,
+        "--progress",
+        dest="progress",
+        action="store_const",
+        const=True,
+        default=None,
         help="always show progress bars on stderr (default: only on a terminal)",
-    )  # fmt: skip
+    )
     p.add_argument(
-        "--no-progress", dest="progress", action="store_const", const=False,
+        "--no-progress",
+        dest="progress",
+        action="store_const",
+        const=False,
         help="never show progress bars",
-    )  # fmt: skip
+    )
 
 
 def _add_animation(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--no-animation", dest="animate", action="store_false",
+        "--no-animation",
+        dest="animate",
+        action="store_false",
         help="skip the walking animation (GIF)",
-    )  # fmt: skip
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -192,6 +299,39 @@ def build_parser() -> argparse.ArgumentParser:
     ben.add_argument("--json", default=None, metavar="FILE", help="also write the numbers here")
     _add_progress(ben)
     ben.set_defaults(func=_bench)
+
+    swp = sub.add_parser(
+        "sweep",
+        help="run many walks over configuration overrides (local pool or Ray)",
+        description="Read FILE.toml: a configuration plus a [sweep] table with grid "
+        '("dotted.key" = [values] or {range = [a, b]}), optional random ({uniform | '
+        "log_uniform | integers = [a, b]} or {choice = [...]}), samples and seed. Runs every "
+        "walk, one row of metrics each, into DIR/rows.csv (appended as runs finish; a rerun "
+        "skips finished rows), rows.parquet (with pyarrow) and sweep.png.",
+    )
+    _add_backend(swp)
+    swp.set_defaults(func=_sweep)
+
+    tun = sub.add_parser(
+        "tune",
+        help="search the weights (λ_H, R, Q_e …) with Optuna; Pareto front of ZMP vs HAM",
+        description="Read FILE.toml: a configuration plus an optional [tune] table (space, "
+        "seeds, trials, ham_bound, study_name, sampler_seed). Minimizes the worst measured ZMP "
+        "error under the random disturbance over the seeds and the pattern's max |H|, subject "
+        "to no fall (and |H| <= ham_bound); writes DIR/study.db (resumable), trials.json and "
+        "pareto.png.",
+    )
+    _add_backend(tun)
+    tun.add_argument("--trials", type=int, default=None, help="trials in all (default 20)")
+    tun.add_argument("--seeds", type=int, default=None, help="disturbance seeds per trial")
+    tun.add_argument(
+        "--ham-bound",
+        dest="ham_bound",
+        type=float,
+        default=None,
+        help="largest pattern max |H| allowed [kg·m²/s]",
+    )
+    tun.set_defaults(func=_tune)
     return parser
 
 

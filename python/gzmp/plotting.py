@@ -34,6 +34,7 @@ __all__ = [
     "plot_footprints",
     "plot_general_pattern",
     "plot_predicted_momentum",
+    "plot_sweep",
     "plot_table_cart_pattern",
     "plot_walk",
     "plot_walk_footprints",
@@ -357,9 +358,16 @@ def plot_walk(
         for ax in axes[:, j]:
             if pushed.any():
                 ax.fill_between(
-                    t, 0, 1, where=pushed, transform=ax.get_xaxis_transform(),
-                    color="gold", alpha=0.25, linewidth=0, label="disturbance",
-                )  # fmt: skip
+                    t,
+                    0,
+                    1,
+                    where=pushed,
+                    transform=ax.get_xaxis_transform(),
+                    color="gold",
+                    alpha=0.25,
+                    linewidth=0,
+                    label="disturbance",
+                )
     _finish(fig, axes, title)
     return _save(fig, path, dpi)
 
@@ -392,4 +400,59 @@ def plot_walk_footprints(
     ax.grid(True, linewidth=0.4, alpha=0.6)
     ax.legend(handles=handles, loc="best", fontsize="small")
     ax.set_title(title)
+    return _save(fig, path, dpi)
+
+
+def plot_sweep(
+    rows: Any,
+    key: str,
+    path: str | os.PathLike[str],
+    title: str | None = None,
+    *,
+    dpi: int = 110,
+) -> pathlib.Path:
+    """A sweep's measured ZMP error and the pattern's angular momentum against one swept
+    ``key`` (e.g. ``"generator.lambda_h"``): the median over the other keys (seeds …) with
+    their range, and the share of runs that fell. ``rows``: as :func:`gzmp.sweep` returns."""
+    good = [r for r in rows if not r.get("error")]
+    xs = sorted({r[key] for r in good})
+    if not xs:
+        raise ValueError(f"no successful run to plot against {key!r}")
+    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    ax_zmp, ax_ham = fig.subplots(1, 2)
+    stats: dict[str, list[tuple[float, float, float]]] = {}
+    for metric in ("zmp_error_rms_m", "zmp_error_max_m", "pattern_ham_max", "ham_max"):
+        stats[metric] = []
+        for x in xs:
+            v = np.array([r[metric] for r in good if r[key] == x], dtype=float)
+            stats[metric].append((np.median(v), v.min(), v.max()))
+    fell = [np.mean([bool(r["fell"]) for r in good if r[key] == x]) for x in xs]
+    for metric, label, colour in (
+        ("zmp_error_max_m", "max", "tab:red"),
+        ("zmp_error_rms_m", "RMS", "tab:orange"),
+    ):
+        med, lo, hi = (np.array(c) * 1e3 for c in zip(*stats[metric], strict=True))
+        ax_zmp.plot(xs, med, "o-", color=colour, label=f"ZMP error {label} (median)")
+        ax_zmp.fill_between(xs, lo, hi, color=colour, alpha=0.2, label=f"{label}: range")
+    ax_zmp.set_ylabel("measured ZMP error [mm]")
+    ax_zmp.set_title("ZMP tracking")
+    for metric, label, colour in (
+        ("pattern_ham_max", "pattern (generated)", "tab:green"),
+        ("ham_max", "measured (whole body)", "tab:gray"),
+    ):
+        med, lo, hi = (np.array(c) for c in zip(*stats[metric], strict=True))
+        ax_ham.plot(xs, med, "o-", color=colour, label=f"max |H|, {label}")
+        ax_ham.fill_between(xs, lo, hi, color=colour, alpha=0.2)
+    ax_ham.set_yscale("log")
+    ax_ham.set_ylabel("max |H| [kg·m²/s]")
+    ax_ham.set_title("angular momentum")
+    for ax in (ax_zmp, ax_ham):
+        ax.set_xlabel(key)
+        if all(isinstance(x, int | float) and x > 0 for x in xs):
+            ax.set_xscale("log")
+        ax.grid(True, linewidth=0.4, alpha=0.6)
+        ax.legend(fontsize="small")
+    n = len(good) // len(xs)
+    fell_text = ", ".join(f"{f:.0%}" for f in fell)
+    fig.suptitle(title or f"sweep over {key}: {n} runs per value; fell: {fell_text}")
     return _save(fig, path, dpi)

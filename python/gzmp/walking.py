@@ -199,6 +199,7 @@ def run_experiment(
             "seconds": time.perf_counter() - t0,
         }
         pred = planned.prediction
+        pattern_ham = planned.pattern.ham
         kwargs["zmp_offset"] = pred["zmp_offset"]
         kwargs["ham_known"] = pred["ham"]
         kwargs["ham_known_rate"] = pred["ham_rate"]
@@ -236,6 +237,9 @@ def run_experiment(
     settings["controller"] = {**controller_defaults(), **controller}
     log["settings"] = settings
     m = metrics(log, exp)
+    if not exp.predicted:  # the generator's open-loop pattern (what it plans before feedback)
+        pattern_ham = gen.run(zmp_ref).ham
+    m["pattern_ham_max"] = float(np.abs(pattern_ham).max())
     if prediction_info:
         m["prediction"] = prediction_info
     if m["fell"] and log["fell_at"] is None:  # detected from the log (ZMP off the support)

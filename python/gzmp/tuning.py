@@ -1,0 +1,257 @@
+"""Weight tuning, the paper's open problem ("it is not a simple matter to determine the
+appropriate weight matrices such as R, Q_e and Q_x"), as a constrained two-objective search.
+
+Each trial sets the searched keys (default: λ_H, R and Q_e, log-uniform) and walks the base
+configuration under the random disturbance for ``seeds`` seeds. The objectives are the worst
+measured ZMP error over the seeds (``zmp_error_max_m``, the max over x and y) and the angular
+momentum the generator plans (``pattern_ham_max``, max |H| of the pattern); a trial is
+infeasible when any seed falls, or when its pattern HAM exceeds ``ham_bound``. The optimizer is
+Optuna's TPE sampler (multi-objective, with constraints), its study kept in SQLite
+(``out/study.db``) so a rerun continues it; the seeds of a trial run on the chosen backend (a
+local process pool or Ray, :class:`gzmp.sweeps.Backend`). The result holds every trial, the
+Pareto front (ZMP error vs HAM use) and the best feasible trial (least ZMP error); with ``out``
+a figure ``pareto.png`` and ``trials.json`` are written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gzmp import config
+from gzmp.errors import InvalidArgumentError
+from gzmp.sweeps import Backend, _base_mapping, _check_backend, _draw
+
+__all__ = ["DEFAULT_SPACE", "TuneResult", "tune"]
+
+DEFAULT_SPACE: dict[str, dict[str, list[float]]] = {
+    "generator.lambda_h": {"log_uniform": [0.3, 300.0]},
+    "generator.r": {"log_uniform": [1e-8, 1e-4]},
+    "generator.q_e": {"log_uniform": [0.1, 10.0]},
+}
+"""The weights searched by default (dotted configuration keys, as in :mod:`gzmp.sweeps`)."""
+
+PAPER_DISTURBANCE = 8.0  # [N], footnote 4, used when the base has none
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """Every trial (``params``, ``zmp_error_max_m``, ``pattern_ham_max``, ``feasible``,
+    ``fell``, per-seed rows), the Pareto-optimal feasible trials, and the best feasible one
+    (least ZMP error; None when no trial was feasible)."""
+
+    trials: list[dict[str, Any]]
+    pareto: list[dict[str, Any]]
+    best: dict[str, Any] | None
+
+
+def _suggest(trial: Any, key: str, dist: Mapping[str, Any]) -> Any:
+    kind, args = next(iter(dist.items()))
+    if kind == "uniform":
+        return trial.suggest_float(key, float(args[0]), float(args[1]))
+    if kind == "log_uniform":
+        return trial.suggest_float(key, float(args[0]), float(args[1]), log=True)
+    if kind == "integers":
+        return trial.suggest_int(key, int(args[0]), int(args[1]))
+    return trial.suggest_categorical(key, list(args))
+
+
+def tune(
+    base: Any,
+    *,
+    space: Mapping[str, Mapping[str, Any]] | None = None,
+    seeds: int = 3,
+    trials: int = 20,
+    ham_bound: float | None = None,
+    out: str | os.PathLike[str] | None = None,
+    study_name: str = "gzmp",
+    backend: str = "local",
+    workers: int | None = None,
+    ray_address: str | None = None,
+    sampler_seed: int = 0,
+    progress: bool | None = None,
+) -> TuneResult:
+    """Searches ``space`` (dotted key → ``{"log_uniform" | "uniform" | "integers": [a, b]}`` or
+    ``{"choice": [...]}``) for ``trials`` trials over ``seeds`` disturbance seeds each; see the
+    module docstring. Needs Optuna (``pip install optuna``)."""
+    try:
+        import optuna
+    except ImportError:
+        raise InvalidArgumentError("gzmp.tune needs Optuna: pip install optuna") from None
+    from gzmp.progress import ProgressBar
+
+    _check_backend(backend, workers)
+    space = dict(space or DEFAULT_SPACE)
+    if not space:
+        raise InvalidArgumentError("space is empty: name at least one key to search")
+    for key, dist in space.items():
+        _draw(np.random.default_rng(0), key, dist)  # validates the spec
+    for name, value in (("seeds", seeds), ("trials", trials)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise InvalidArgumentError(f"{name} must be an integer >= 1, got {value!r}")
+    if ham_bound is not None and not (isinstance(ham_bound, int | float) and ham_bound > 0):
+        raise InvalidArgumentError(f"ham_bound must be positive [kg·m²/s], got {ham_bound!r}")
+    data = _base_mapping(base)
+    walk = data.setdefault("walk", {})
+    disturbance = walk.setdefault("disturbance", {})
+    if not disturbance.get("amplitude"):
+        disturbance["amplitude"] = PAPER_DISTURBANCE
+    config.from_dict(data, source="tune base")
+
+    storage = None
+    folder = pathlib.Path(out) if out is not None else None
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        storage = f"sqlite:///{folder / 'study.db'}"
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+
+    modern = hasattr(optuna.trial.Trial, "set_constraint")  # Optuna >= 5
+
+    def constraints(trial: Any) -> list[float]:
+        return list(trial.user_attrs["constraints"])
+
+    sampler = (
+        optuna.samplers.TPESampler(seed=sampler_seed)
+        if modern
+        else optuna.samplers.TPESampler(seed=sampler_seed, constraints_func=constraints)
+    )
+    study = optuna.create_study(
+        study_name=study_name,
+        storage=storage,
+        load_if_exists=True,
+        sampler=sampler,
+        directions=["minimize", "minimize"],
+    )
+    remaining = max(0, trials - len(study.trials))
+    bar = ProgressBar(f"tune ({len(study.trials)} trials before)", enabled=progress)
+    try:
+        with Backend(backend, workers, ray_address) as pool:
+            for done in range(remaining):
+                trial = study.ask()
+                params = {k: _suggest(trial, k, d) for k, d in space.items()}
+                runs = [{**params, "walk.disturbance.seed": s} for s in range(seeds)]
+                rows = pool.map(data, runs)
+                bad = [r["error"] for r in rows if r["error"]]
+                fell = any(bool(r["fell"]) for r in rows)
+                zmp = max(r["zmp_error_max_m"] for r in rows) if not bad else math.inf
+                ham = max(r["pattern_ham_max"] for r in rows) if not bad else math.inf
+                over = (ham - ham_bound) if ham_bound is not None and math.isfinite(ham) else 0.0
+                values = [1.0 if fell or bad else 0.0, over]
+                trial.set_user_attr("constraints", values)
+                if modern:
+                    trial.set_constraint("fell", values[0])
+                    trial.set_constraint("ham_over_bound", values[1])
+                trial.set_user_attr("rows", rows)
+                study.tell(
+                    trial, [zmp if math.isfinite(zmp) else 1e9, ham if math.isfinite(ham) else 1e9]
+                )
+                bar.update(done + 1, remaining)
+    finally:
+        bar.close()
+    result = _result(study)
+    if folder is not None:
+        (folder / "trials.json").write_text(
+            json.dumps(
+                {
+                    "trials": result.trials,
+                    "pareto": [t["number"] for t in result.pareto],
+                    "best": result.best,
+                    "space": space,
+                    "seeds": seeds,
+                    "ham_bound": ham_bound,
+                },
+                indent=2,
+                default=str,
+            )
+        )
+        plot_pareto(result, folder / "pareto.png", ham_bound)
+    return result
+
+
+def _result(study: Any) -> TuneResult:
+    trials = []
+    for t in study.trials:
+        if t.values is None:
+            continue
+        cons = t.user_attrs.get("constraints", [1.0])
+        trials.append(
+            {
+                "number": t.number,
+                "params": dict(t.params),
+                "zmp_error_max_m": t.values[0],
+                "pattern_ham_max": t.values[1],
+                "feasible": all(c <= 0 for c in cons),
+                "fell": cons[0] > 0,
+                "rows": t.user_attrs.get("rows", []),
+            }
+        )
+    feasible = [t for t in trials if t["feasible"]]
+    pareto = [
+        t
+        for t in feasible
+        if not any(
+            o["zmp_error_max_m"] <= t["zmp_error_max_m"]
+            and o["pattern_ham_max"] <= t["pattern_ham_max"]
+            and (o["zmp_error_max_m"], o["pattern_ham_max"])
+            != (t["zmp_error_max_m"], t["pattern_ham_max"])
+            for o in feasible
+        )
+    ]
+    pareto.sort(key=lambda t: t["pattern_ham_max"])
+    best = min(feasible, key=lambda t: t["zmp_error_max_m"]) if feasible else None
+    return TuneResult(trials=trials, pareto=pareto, best=best)
+
+
+def plot_pareto(
+    result: TuneResult, path: str | os.PathLike[str], ham_bound: float | None = None
+) -> pathlib.Path:
+    """ZMP error vs the pattern's angular momentum of every trial, the Pareto front joined."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = fig.subplots()
+    ok = [t for t in result.trials if t["feasible"]]
+    bad = [t for t in result.trials if not t["feasible"] and t["zmp_error_max_m"] < 1e8]
+    ax.scatter(
+        [t["pattern_ham_max"] for t in ok],
+        [1e3 * t["zmp_error_max_m"] for t in ok],
+        color="tab:blue",
+        s=18,
+        label="feasible trials",
+    )
+    if bad:
+        ax.scatter(
+            [t["pattern_ham_max"] for t in bad],
+            [1e3 * t["zmp_error_max_m"] for t in bad],
+            marker="x",
+            color="tab:red",
+            s=22,
+            label="fell or over the HAM bound",
+        )
+    if result.pareto:
+        ax.plot(
+            [t["pattern_ham_max"] for t in result.pareto],
+            [1e3 * t["zmp_error_max_m"] for t in result.pareto],
+            "o-",
+            color="black",
+            markerfacecolor="none",
+            label="Pareto front",
+        )
+    if ham_bound is not None:
+        ax.axvline(ham_bound, color="gray", linestyle=":", label="HAM bound")
+    ax.set_xscale("log")
+    ax.set_xlabel("max |H| of the pattern [kg·m²/s]")
+    ax.set_ylabel("worst measured ZMP error over the seeds [mm]")
+    ax.set_title("Weight tuning: ZMP error vs angular-momentum use")
+    ax.grid(True, linewidth=0.4, alpha=0.6)
+    ax.legend(fontsize="small")
+    out = pathlib.Path(path)
+    fig.savefig(out, dpi=110)
+    return out
