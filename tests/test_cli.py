@@ -113,7 +113,7 @@ def test_help_and_version(capsys: object) -> None:
     assert proc.stdout.startswith("gzmp ")
 
 
-@pytest.mark.parametrize("command", ["reproduce", "plan", "simulate", "bench"])
+@pytest.mark.parametrize("command", ["reproduce", "plan", "simulate", "bench", "sweep", "tune"])
 def test_every_command_has_help(command: str) -> None:
     proc = gzmp_cmd(command, "--help")
     assert "usage: gzmp " + command in proc.stdout

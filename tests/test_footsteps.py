@@ -280,3 +280,16 @@ def test_numpy_scalars_are_accepted_and_normalised() -> None:
     plan = FootstepPlan(n_steps=np.int64(3), stride=np.float64(0.2))  # type: ignore[arg-type]
     assert type(plan.n_steps) is int and type(plan.stride) is float
     assert plan.samples(DT) == round((2.0 + 3.0) / DT)
+
+
+@pytest.mark.parametrize("turn", [0.0, 0.3, -0.2])
+def test_support_polygons_at_once_equal_one_at_a_time(turn: float) -> None:
+    plan = FootstepPlan(n_steps=4, turn=turn, stride=0.1)
+    t = np.arange(-0.5, plan.duration + 0.5, 0.003)
+    table, index = plan.support_polygons(t)
+    assert table.shape[1:] == (8, 2) and index.shape == t.shape
+    assert len(table) <= 2 * plan.n_steps + 3  # one polygon per phase, not per sample
+    for k in range(len(t)):
+        ref = plan.support_polygon(float(t[k]))
+        np.testing.assert_array_equal(table[index[k], : len(ref)], ref)
+        assert np.isnan(table[index[k], len(ref) :]).all()

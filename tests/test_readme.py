@@ -58,8 +58,8 @@ def test_readme_toml_block_is_a_valid_config(index: int) -> None:
 
 
 def commands(block: str) -> list[str]:
-    lines = [line.split("  #")[0].strip() for line in block.splitlines()]
-    return [line for line in lines if line and not line.startswith("#")]
+    lines = [" ".join(shlex.split(line, comments=True)) for line in block.splitlines()]
+    return [line for line in lines if line]
 
 
 @pytest.mark.parametrize(

@@ -206,3 +206,43 @@ def test_tune_finds_feasible_weights_and_resumes(tmp_path: pathlib.Path) -> None
     more = gzmp.tune(base, trials=6, seeds=2, out=tmp_path, workers=2, ham_bound=0.01)
     assert len(more.trials) == 6  # continued the stored study: 2 new trials
     assert [t["params"] for t in more.trials[:4]] == [t["params"] for t in result.trials]
+
+
+def test_cli_tune_writes_trials_pareto_and_study(tmp_path: pathlib.Path) -> None:
+    pytest.importorskip("optuna")
+    path = tmp_path / "t.toml"
+    path.write_text(
+        "[plan]\nn_steps = 1\n[tune]\nseeds = 1\n[tune.space]\n"
+        '"generator.lambda_h" = { log_uniform = [1.0, 100.0] }\n'
+    )
+    out = tmp_path / "o"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gzmp",
+            "tune",
+            str(path),
+            "--out",
+            str(out),
+            "--trials",
+            "2",
+            "--workers",
+            "1",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "2 trials" in proc.stdout and "best: generator.lambda_h" in proc.stdout
+    trials = json.loads((out / "trials.json").read_text())
+    assert len(trials["trials"]) == 2 and trials["seeds"] == 1
+    assert (out / "pareto.png").read_bytes()[:4] == b"\x89PNG" and (out / "study.db").exists()
+    path.write_text("[tune]\ntrails = 3\n")
+    bad = subprocess.run(
+        [sys.executable, "-m", "gzmp", "tune", str(path), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and "[tune]: unknown key 'trails'" in bad.stderr

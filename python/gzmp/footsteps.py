@@ -368,6 +368,24 @@ class FootstepPlan:
         ]
         return corners[0] if len(corners) == 1 else _convex_hull(np.vstack(corners))
 
+    def support_polygons(self, t: FloatArray, max_vertices: int = 8) -> tuple[FloatArray, IntArray]:
+        """The support polygons at many times at once: a table ``(P, max_vertices, 2)`` [m] of
+        the distinct polygons (counter-clockwise, NaN-padded) and ``(N,)`` indices into it, one
+        per time in ``t`` ``(N,)`` [s]; ``table[index[k]]`` is :meth:`support_polygon` (t[k])."""
+        t = np.asarray(t, dtype=np.float64)
+        if t.ndim != 1 or not np.all(np.isfinite(t)):
+            raise InvalidArgumentError(f"t must be a finite (N,) array of times, got {t.shape}")
+        newest, swinging, _ = self._schedule(t)
+        keys = np.where(swinging >= 0, -swinging, newest)  # < 0: single support on a foot
+        distinct, index = np.unique(keys, return_inverse=True)
+        table = np.full((len(distinct), max_vertices, 2), np.nan)
+        first = np.zeros(len(distinct), dtype=np.int64)
+        first[index[::-1]] = np.arange(len(t))[::-1]  # the first sample of each polygon
+        for j in range(len(distinct)):
+            poly = self.support_polygon(float(t[first[j]]))
+            table[j, : len(poly)] = poly[:max_vertices]
+        return table, index.astype(np.int64)
+
     # ----------------------------------------------------------- trajectories
 
     def zmp_reference(self, dt: float) -> FloatArray:

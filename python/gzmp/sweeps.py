@@ -17,8 +17,9 @@ Rows are plain dicts (``run_id``, the overrides, then :data:`METRICS`); :func:`t
 makes a structured numpy array. With ``out``, each finished row is appended to
 ``out/rows.csv`` at once, in finishing order (flushed and synced: a crash loses no finished
 row), and a rerun of the same sweep skips the rows already there; ``rows.parquet`` (in run
-order) is written too when pyarrow is installed. Backends: ``"local"`` (a process pool over the cores, the default) or ``"ray"``
-(``pip install gzmp[ray]``; a running cluster via ``ray_address``, else a local instance).
+order) is written too when pyarrow is installed. Backends: ``"local"`` (a process pool over
+the cores, the default) or ``"ray"`` (``pip install gzmp[ray]``; a running cluster via
+``ray_address``, else a local instance).
 """
 
 from __future__ import annotations

@@ -258,14 +258,14 @@ def save_log(log: dict[str, Any], path: str | os.PathLike[str]) -> None:
     np.savez_compressed(path, **arrays)
 
 
-def _edge_distance(polygon: FloatArray, p: FloatArray) -> float:
-    """Signed distance of point ``p`` (2,) to a counter-clockwise convex polygon's boundary:
-    positive inside."""
+def _edge_distances(polygon: FloatArray, points: FloatArray) -> FloatArray:
+    """Signed distances ``(M,)`` of ``points`` ``(M, 2)`` to a counter-clockwise convex
+    polygon's boundary: positive inside."""
     a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    edge = b - a
+    edge = np.roll(polygon, -1, axis=0) - a
     normal = np.column_stack([edge[:, 1], -edge[:, 0]]) / np.linalg.norm(edge, axis=1)[:, None]
-    return float(-np.max(np.sum((p - a) * normal, axis=1)))
+    outside = np.einsum("mvk,vk->mv", points[:, None, :] - a[None], normal)  # (M, V)
+    return -np.max(outside, axis=1)
 
 
 MAX_POLYGON_VERTICES = 8
@@ -278,14 +278,16 @@ def support_distance(
     """The planned support polygon at each sample, ``(N, 8, 2)`` [m] counter-clockwise and
     NaN-padded, and the signed distance of the measured ZMP to its edge, ``(N,)`` [m]
     (positive inside; NaN without contact)."""
-    distance = np.full(len(t), np.nan)
-    polygons = np.full((len(t), MAX_POLYGON_VERTICES, 2), np.nan)
-    for i, (ti, p) in enumerate(zip(t, zmp, strict=True)):
-        poly = plan.support_polygon(float(ti))
-        polygons[i, : len(poly)] = poly[:MAX_POLYGON_VERTICES]
-        if np.isfinite(p[0]):
-            distance[i] = _edge_distance(poly, p[:2])
-    return polygons, distance
+    table, index = plan.support_polygons(np.asarray(t), MAX_POLYGON_VERTICES)
+    zmp = np.asarray(zmp)[:, :2]
+    distance = np.full(len(index), np.nan)
+    measured = np.isfinite(zmp[:, 0])
+    for j, polygon in enumerate(table):
+        sel = (index == j) & measured
+        if sel.any():
+            vertices = polygon[np.isfinite(polygon[:, 0])]
+            distance[sel] = _edge_distances(vertices, zmp[sel])
+    return table[index], distance
 
 
 def _longest_outside(t: FloatArray, distance: FloatArray) -> tuple[float, float]:
