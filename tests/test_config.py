@@ -123,7 +123,7 @@ MISTAKES = [
     ("[controller]\nleft_foot = 3\n", ["[controller]", "left_foot", "string"]),
     ("[plans]\nn_steps = 3\n", ["top level", "'plans'", "plan"]),
     ("plan = 3\n", ["[plan]", "table"]),
-    ("name = 3\n", ["name", "string"]),
+    ("name = 3\n", ["name", "label"]),
     ("[plan\nn_steps = 3\n", ["not valid TOML"]),
 ]
 
@@ -176,3 +176,24 @@ def test_generator_config_is_frozen_and_validates_directly() -> None:
     with pytest.raises(InvalidArgumentError, match="com_height"):
         config.GeneratorConfig(com_height=0.0)
     assert math.isclose(config.GeneratorConfig(dt=0.01, preview_time=1.6).preview_steps, 160)
+
+
+@pytest.mark.parametrize("name", ["a/b", "../x", ".hidden", "", "x" * 101])
+def test_names_must_be_safe_file_names(name: str) -> None:
+    with pytest.raises(ConfigError, match="name"):
+        config.from_dict({"name": name})
+
+
+def test_to_dict_is_the_inverse_of_from_dict_also_backwards() -> None:
+    cfg = config.from_dict({"plan": {"stride": 0.1, "backward": True, "n_steps": 3}}, source="x")
+    again = config.from_dict(cfg.to_dict(), source="x")
+    assert again == cfg and again.plan.stride == -0.1
+
+
+def test_cross_field_mistakes_name_the_file() -> None:
+    cfg = config.from_dict(
+        {"generator": {"model": "table_cart"}, "walk": {"predicted": False, "track_ham": True}},
+        source="w.toml",
+    )
+    with pytest.raises(ConfigError, match=r"w\.toml: track_ham needs a HAM target"):
+        cfg.experiment()

@@ -109,3 +109,16 @@ def test_a_rust_panic_becomes_internal_error_and_the_process_lives() -> None:
     with pytest.raises(errors.InternalError, match=r"please report.*boom at the boundary"):
         _gzmp._panic_for_tests("boom at the boundary")
     assert gzmp.Generator("table_cart").run(np.zeros((3, 2))).com.shape == (3, 2)
+
+
+def test_robot_fell_error_survives_pickling() -> None:
+    import pickle
+
+    e = errors.RobotFellError(1.25, "pelvis tilt", None, {"fell": True})
+    back = pickle.loads(pickle.dumps(e))
+    assert (back.time, back.reason, back.metrics, str(back)) == (
+        1.25,
+        "pelvis tilt",
+        {"fell": True},
+        str(e),
+    )

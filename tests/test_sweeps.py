@@ -246,3 +246,45 @@ def test_cli_tune_writes_trials_pareto_and_study(tmp_path: pathlib.Path) -> None
         text=True,
     )
     assert bad.returncode == 2 and "[tune]: unknown key 'trails'" in bad.stderr
+
+
+def test_an_out_folder_of_another_base_is_refused(tmp_path: pathlib.Path) -> None:
+    grid = {"generator.lambda_h": [0.0]}  # invalid: a fast row with an error
+    rows = gzmp.sweep(SHORT, grid, out=tmp_path, workers=1)
+    again = gzmp.sweep(SHORT, grid, out=tmp_path, workers=1)  # resumed from the journal
+    assert np.isnan(again[0]["zmp_error_rms_m"]) and again[0]["error"] == rows[0]["error"]
+    other = {**SHORT, "plan": {"n_steps": 2}}
+    with pytest.raises(InvalidArgumentError, match="another base configuration"):
+        gzmp.sweep(other, grid, out=tmp_path, workers=1)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("sweep = 3\n", r"\[sweep\] must be a table"),
+        ("[sweep]\ngrid = [1]\n", r"\[sweep.grid\] must be a table"),
+        ('[sweep.grid]\n"walk.disturbance.seed" = { range = [0, 2.5] }\n', "range needs"),
+        ('[sweep]\nsamples = 2\n[sweep.random]\n"generator.r" = { uniform = [1] }\n', "bounds"),
+        ('[sweep]\nsamples = 2\n[sweep.random]\n"generator.r" = { choice = [] }\n', "choice"),
+        ("[sweep]\nsamples = -1\n", "samples"),
+        ("[sweep\n", "not valid TOML"),
+    ],
+)
+def test_malformed_sweep_files_are_config_errors(
+    tmp_path: pathlib.Path, text: str, match: str
+) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        sweeps.load_spec(path)
+
+
+def test_tune_refuses_a_study_of_other_settings(tmp_path: pathlib.Path) -> None:
+    pytest.importorskip("optuna")
+    base = {"plan": {"n_steps": 1}}
+    space = {"generator.lambda_h": {"log_uniform": [1.0, 100.0]}}
+    gzmp.tune(base, space=space, trials=1, seeds=1, out=tmp_path, workers=1)
+    with pytest.raises(InvalidArgumentError, match="other settings"):
+        gzmp.tune(base, space=space, trials=2, seeds=2, out=tmp_path, workers=1)
+    with pytest.raises(InvalidArgumentError, match="bounds"):
+        gzmp.tune(base, space={"generator.r": {"log_uniform": [1e-4, 1e-8]}}, trials=1)

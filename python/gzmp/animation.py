@@ -209,10 +209,9 @@ def plot_robot(
         or f"{model.name}: {model.nv - 6 if model.floating_base else model.nv} "
         f"joints, M = {model.mass:.3f} kg"
     )
-    out = pathlib.Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png", dpi=dpi)
-    return out
+    from gzmp.plotting import _save
+
+    return _save(fig, path, dpi)
 
 
 def animate_walk(

@@ -35,7 +35,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import pathlib
+import re
 import sys
 import types
 import typing
@@ -62,6 +64,7 @@ __all__ = [
 ]
 
 GENERATOR_MODELS = ("table_cart", "general")
+_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")  # names output files
 FEEDBACK_MODES = ("off", "raw", "filtered")
 
 
@@ -202,7 +205,7 @@ class Config:
 
     def experiment(self) -> Any:
         """The closed-loop walk as a :class:`gzmp.walking.WalkExperiment`."""
-        from gzmp.walking import WalkExperiment
+        from gzmp.walking import WalkExperiment, validate_experiment
 
         g, w = self.generator, self.walk
         if g.gravity != 9.81:
@@ -211,7 +214,7 @@ class Config:
                 f"got {g.gravity}"
             )
         try:
-            return WalkExperiment(
+            exp = WalkExperiment(
                 name=self.name,
                 generator=g.model,
                 predicted=w.predicted,
@@ -240,6 +243,8 @@ class Config:
                 footsteps=self.plan,
                 mass=g.mass,
             )
+            validate_experiment(exp)
+            return exp
         except InvalidArgumentError as e:
             raise ConfigError(f"{self.source}: {e}") from None
 
@@ -248,14 +253,17 @@ class Config:
         out = dataclasses.asdict(self)
         out.pop("source")
         out["controller"] = dict(self.controller)
+        if out["plan"]["stride"] < 0:  # files give a step length and a direction
+            out["plan"]["stride"], out["plan"]["backward"] = -out["plan"]["stride"], True
         return out
 
 
 # ---------------------------------------------------------------------- reading
 
 
-def load(path: str | pathlib.Path) -> Config:
-    """Reads a TOML configuration file; raises :class:`ConfigError` naming the file and key."""
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The tables of a TOML file; a missing, unreadable or malformed file is a
+    :class:`ConfigError` naming it."""
     path = pathlib.Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -264,10 +272,14 @@ def load(path: str | pathlib.Path) -> Config:
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read: {e}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML: {e}") from None
-    return from_dict(data, source=str(path))
+
+
+def load(path: str | os.PathLike[str]) -> Config:
+    """Reads a TOML configuration file; raises :class:`ConfigError` naming the file and key."""
+    return from_dict(read_toml(path), source=str(path))
 
 
 def from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Config:
@@ -275,10 +287,13 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Config:
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: a configuration is a table, got {type(data).__name__}")
     top = {"name", "plan", "generator", "walk", "controller"}
-    _refuse_unknown(data, top, source, "top level")
+    refuse_unknown(data, top, source, "top level")
     name = data.get("name", "walk")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"{source}: name: expected a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ConfigError(
+            f"{source}: name: expected a file-name-safe label (letters, digits, '_', '-', '.', "
+            f"not starting with '.'), got {name!r}"
+        )
     plan_data = dict(_table(data, "plan", source))
     backward = plan_data.pop("backward", False)
     if not isinstance(backward, bool):
@@ -309,7 +324,7 @@ def _table(data: Mapping[str, Any], key: str, source: str) -> Mapping[str, Any]:
     return value
 
 
-def _refuse_unknown(data: Mapping[str, Any], known: set[str], source: str, where: str) -> None:
+def refuse_unknown(data: Mapping[str, Any], known: set[str], source: str, where: str) -> None:
     unknown = sorted(set(data) - known)
     if unknown:
         place = "top level" if where == "top level" else f"[{where}]"
@@ -323,7 +338,7 @@ def _build(cls: type[Any], data: Mapping[str, Any], source: str, section: str) -
     hints = typing.get_type_hints(cls)
     fields = {f.name: hints[f.name] for f in dataclasses.fields(cls)}
     extra = {"plan": {"backward"}}.get(section, set())
-    _refuse_unknown(data, set(fields) | extra, source, section)
+    refuse_unknown(data, set(fields) | extra, source, section)
     values: dict[str, Any] = {}
     for key, value in data.items():
         kind = fields[key]
@@ -370,7 +385,7 @@ def _controller(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     from gzmp._gzmp import controller_defaults
 
     defaults = controller_defaults()
-    _refuse_unknown(data, set(defaults), source, "controller")
+    refuse_unknown(data, set(defaults), source, "controller")
     out: dict[str, Any] = {}
     for key, value in data.items():
         default = defaults[key]

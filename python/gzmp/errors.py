@@ -72,3 +72,7 @@ class RobotFellError(GzmpError, RuntimeError):
         self.reason = reason
         self.log = log
         self.metrics = metrics
+
+    def __reduce__(self) -> tuple[type, tuple[float, str, object, object]]:
+        # picklable across process pools and Ray (the default would pass only the message)
+        return (type(self), (self.time, self.reason, self.log, self.metrics))

@@ -32,6 +32,7 @@ import json
 import math
 import os
 import pathlib
+import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -71,6 +72,7 @@ TIMING = ("wall_s",)
 """Columns that depend on the machine, not on the run (left out when comparing rows)."""
 
 BACKENDS = ("local", "ray")
+_FLOAT_METRICS = tuple(m for m in METRICS if m not in ("fell", "fell_at_s", "error"))
 RANDOM_KINDS = ("uniform", "log_uniform", "integers", "choice")
 
 
@@ -79,10 +81,7 @@ RANDOM_KINDS = ("uniform", "log_uniform", "integers", "choice")
 
 def _base_mapping(base: Any) -> dict[str, Any]:
     if isinstance(base, config.Config):
-        data = base.to_dict()
-        if data["plan"]["stride"] < 0:
-            data["plan"]["stride"], data["plan"]["backward"] = -data["plan"]["stride"], True
-        return data
+        return base.to_dict()
     if isinstance(base, str | os.PathLike):
         spec = load_spec(base)
         return spec["base"]
@@ -138,21 +137,59 @@ def plan_runs(
 
 
 def _draw(rng: np.random.Generator, key: str, dist: Mapping[str, Any]) -> Any:
+    where = f"random[{key!r}]"
     if not isinstance(dist, Mapping) or len(dist) != 1 or next(iter(dist)) not in RANDOM_KINDS:
         raise InvalidArgumentError(
-            f"random[{key!r}] must be {{kind: args}} with kind in {RANDOM_KINDS}, got {dist!r}"
+            f"{where} must be {{kind: args}} with kind in {RANDOM_KINDS}, got {dist!r}"
         )
     kind, args = next(iter(dist.items()))
     if kind == "choice":
+        if not isinstance(args, list | tuple) or not args:
+            raise InvalidArgumentError(f"{where}: choice needs a non-empty list, got {args!r}")
         return _plain(args[int(rng.integers(len(args)))])
+    numeric = (
+        isinstance(args, list | tuple)
+        and len(args) == 2
+        and all(
+            isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a)
+            for a in args
+        )
+    )
+    if not numeric or args[0] > args[1]:
+        raise InvalidArgumentError(f"{where}: {kind} needs finite bounds [low, high], got {args!r}")
     lo, hi = args
     if kind == "uniform":
         return float(rng.uniform(lo, hi))
     if kind == "log_uniform":
-        if not (lo > 0 and hi > 0):
-            raise InvalidArgumentError(f"random[{key!r}]: log_uniform bounds must be positive")
+        if not lo > 0:
+            raise InvalidArgumentError(f"{where}: log_uniform bounds must be positive, got {args}")
         return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+    if not all(float(a).is_integer() for a in args):
+        raise InvalidArgumentError(f"{where}: integers needs integer bounds, got {args!r}")
     return int(rng.integers(int(lo), int(hi) + 1))
+
+
+def _hash(data: Any) -> str:
+    return hashlib.sha1(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _claim(folder: pathlib.Path, base: Mapping[str, Any]) -> None:
+    """Refuses to resume ``folder`` if it holds a sweep of another base configuration (its
+    rows would be returned as this one's); records this base otherwise."""
+    folder.mkdir(parents=True, exist_ok=True)
+    marker = folder / "base.json"
+    if marker.exists():
+        try:
+            stored = json.loads(marker.read_text()).get("base_hash")
+        except (json.JSONDecodeError, AttributeError):
+            stored = None
+        if stored != _hash(base):
+            raise InvalidArgumentError(
+                f"{folder} holds a sweep of another base configuration ({marker}); use another "
+                f"out folder or remove it"
+            )
+    else:
+        marker.write_text(json.dumps({"base_hash": _hash(base), "base": base}, indent=2))
 
 
 def run_id(overrides: Mapping[str, Any]) -> str:
@@ -203,8 +240,7 @@ def evaluate(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str,
 
 
 def _evaluate_quietly(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """:func:`evaluate` in a worker: no progress bars from the walks."""
-    os.environ.setdefault("GZMP_NO_PROGRESS", "1")
+    """:func:`evaluate` in a worker (walks never draw progress bars)."""
     return evaluate(base, overrides)
 
 
@@ -235,18 +271,23 @@ class _Journal:
                         row = {c: json.loads(v) for c, v in zip(columns, cells, strict=True)}
                     except json.JSONDecodeError:
                         continue
+                    for c in _FLOAT_METRICS:
+                        if c in row and row[c] is None:
+                            row[c] = math.nan  # JSON has no NaN
                     self.done[row["run_id"]] = row
+        self._drop_partial_line()
         self._file = self.path.open("a", newline="")
         self._writer = csv.writer(self._file)
         if self.path.stat().st_size == 0:
             self._write(columns)
-        elif not self._ends_with_newline():
-            self._file.write("\r\n")  # a partial last line from a crash: start afresh
 
-    def _ends_with_newline(self) -> bool:
-        with self.path.open("rb") as f:
-            f.seek(-1, os.SEEK_END)
-            return f.read(1) == b"\n"
+    def _drop_partial_line(self) -> None:
+        """Cuts a last line a crash left unfinished (its run is simply run again)."""
+        if not self.path.exists():
+            return
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            os.truncate(self.path, data.rfind(b"\n") + 1)
 
     def _write(self, cells: list[str]) -> None:
         self._writer.writerow(cells)
@@ -292,12 +333,17 @@ def sweep(
     _check_backend(backend, workers)
     data = _base_mapping(base)
     config.from_dict(data, source="sweep base")  # the base itself must be valid
+    grid = {k: [_plain(v) for v in vs] for k, vs in (grid or {}).items()}
     runs = plan_runs(grid, random, samples, seed)
     if not runs:
         raise InvalidArgumentError("the sweep is empty: give grid values or random samples")
     keys = list(dict.fromkeys(k for r in runs for k in r))
     columns = ["run_id", *keys, *METRICS, *TIMING]
-    journal = _Journal(pathlib.Path(out), columns) if out is not None else None
+    journal = None
+    if out is not None:
+        folder = pathlib.Path(out)
+        _claim(folder, data)
+        journal = _Journal(folder, columns)
     done = journal.done if journal is not None else {}
     todo = [r for r in runs if run_id(r) not in done]
     bar = ProgressBar(
@@ -328,7 +374,8 @@ def sweep(
         _write_parquet(ordered, columns, pathlib.Path(out) / "rows.parquet")
         spec = {
             "base": data,
-            "grid": {k: list(v) for k, v in (grid or {}).items()},
+            "base_hash": _hash(data),
+            "grid": grid,
             "random": random or {},
             "samples": samples,
             "seed": seed,
@@ -367,7 +414,8 @@ class Backend:
                 raise InvalidArgumentError(
                     "backend='ray' needs Ray: pip install 'gzmp[ray]' (or pip install ray)"
                 ) from None
-            if not ray.is_initialized():
+            self._started_ray = not ray.is_initialized()
+            if self._started_ray:
                 ray.init(
                     address=ray_address,
                     include_dashboard=False,
@@ -383,11 +431,12 @@ class Backend:
                 import multiprocessing
                 from concurrent.futures import ProcessPoolExecutor
 
-                # fork where there is one: spawned workers would re-run the caller's script
-                # unless it has an `if __name__ == "__main__":` guard. gzmp holds no threads
-                # between calls, so a fork copies no half-finished Rust work.
-                methods = multiprocessing.get_all_start_methods()
-                context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+                # fork on Linux: spawned workers re-run the caller's script unless it has an
+                # `if __name__ == "__main__":` guard. gzmp holds no threads between calls, so a
+                # fork copies no half-finished Rust work. Elsewhere (macOS: forking is unsafe
+                # with its system libraries) spawn, which needs that guard.
+                method = "fork" if sys.platform.startswith("linux") else "spawn"
+                context = multiprocessing.get_context(method)
                 self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
 
     def unordered(
@@ -399,7 +448,7 @@ class Backend:
             base_ref = ray.put(dict(base))
             queue, pending = list(runs), []
             while queue or pending:
-                while queue and len(pending) < 2 * self.workers:
+                while queue and len(pending) < self.workers:
                     pending.append(self._remote.remote(base_ref, queue.pop(0)))
                 ready, pending = ray.wait(pending, num_returns=1)
                 yield ray.get(ready[0])
@@ -428,6 +477,9 @@ class Backend:
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
+        if self._ray is not None and self._started_ray:
+            self._ray.shutdown()  # a Ray instance this backend started itself
+        self._ray = None
 
     def __enter__(self) -> Backend:
         return self
@@ -447,22 +499,23 @@ def _write_parquet(rows: list[dict[str, Any]], columns: list[str], path: pathlib
 
 
 def to_structured(rows: Sequence[Mapping[str, Any]]) -> np.ndarray:
-    """The rows as a structured numpy array (numbers float64, booleans bool, text str)."""
-    if not rows:
-        return np.zeros(0)
-    columns = list(rows[0])
+    """The rows as a structured numpy array: booleans as bool when every row has one (else
+    float64 1/0 with NaN for "unknown", e.g. an invalid run's ``fell``), numbers as float64
+    (NaN for missing), text as str."""
+    columns = list(rows[0]) if rows else ["run_id", *METRICS, *TIMING]
     fields: list[tuple[str, Any]] = []
     for c in columns:
-        values = [r.get(c) for r in rows if r.get(c) is not None]
+        every = [r.get(c) for r in rows]
+        values = [v for v in every if v is not None]
         if values and all(isinstance(v, bool) for v in values):
-            fields.append((c, np.bool_))
-        elif all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+            fields.append((c, np.bool_ if len(values) == len(every) else np.float64))
+        elif all(isinstance(v, int | float) for v in values):
             fields.append((c, np.float64))
         else:
             fields.append((c, f"U{max([len(str(v)) for v in values] + [1])}"))
     out = np.zeros(len(rows), dtype=fields)
     for c, kind in fields:
-        missing = math.nan if kind is np.float64 else (False if kind is np.bool_ else "")
+        missing = math.nan if kind is np.float64 else ""
         out[c] = [missing if r.get(c) is None else r.get(c) for r in rows]
     return out
 
@@ -475,35 +528,54 @@ def load_spec(path: str | os.PathLike[str]) -> dict[str, Any]:
     ``[controller]``) plus ``[sweep]`` with ``grid`` (``{"dotted.key" = [values]}`` or
     ``{range = [start, stop]}``), optional ``random`` (``{"dotted.key" = {uniform = [a, b]}}``),
     ``samples`` and ``seed``; and an optional ``[tune]`` table (:mod:`gzmp.tuning`).
-    Returns ``{"base", "grid", "random", "samples", "seed", "tune"}``."""
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such sweep file")
-    data = config.tomllib.loads(path.read_text(encoding="utf-8"))
+    Returns ``{"base", "grid", "random", "samples", "seed", "tune"}``; mistakes are
+    :class:`ConfigError` naming the file, table and key."""
+    data = config.read_toml(path)
     section = data.pop("sweep", {})
     tune = data.pop("tune", {})
+    for name, table in (("sweep", section), ("tune", tune)):
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"{path}: [{name}] must be a table, got {table!r}")
     config.from_dict(data, source=str(path))  # the base must be valid on its own
-    known = {"grid", "random", "samples", "seed"}
-    unknown = sorted(set(section) - known)
-    if unknown:
-        raise ConfigError(
-            f"{path}: [sweep]: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}"
-        )
+    config.refuse_unknown(section, {"grid", "random", "samples", "seed"}, str(path), "sweep")
+    grid_table = section.get("grid", {})
+    random = section.get("random", {})
+    for name, table in (("sweep.grid", grid_table), ("sweep.random", random)):
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"{path}: [{name}] must be a table, got {table!r}")
     grid = {}
-    for key, values in section.get("grid", {}).items():
+    for key, values in grid_table.items():
         if isinstance(values, Mapping) and set(values) == {"range"}:
-            values = list(range(*values["range"]))
+            bounds = values["range"]
+            if not (
+                isinstance(bounds, list)
+                and 1 <= len(bounds) <= 3
+                and all(isinstance(b, int) and not isinstance(b, bool) for b in bounds)
+            ):
+                raise ConfigError(
+                    f"{path}: [sweep.grid] {key}: range needs integers [start, stop], "
+                    f"got {bounds!r}"
+                )
+            values = list(range(*bounds))
         if not isinstance(values, list) or not values:
             raise ConfigError(
                 f"{path}: [sweep.grid] {key}: expected a non-empty list or {{range = [a, b]}}, "
                 f"got {values!r}"
             )
         grid[key] = values
+    samples, seed = section.get("samples", 0), section.get("seed", 0)
+    for name, value in (("samples", samples), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"{path}: [sweep] {name}: expected an integer >= 0, got {value!r}")
+    try:
+        plan_runs(grid, random, samples, seed)[:0]  # the random specs, checked now
+    except InvalidArgumentError as e:
+        raise ConfigError(f"{path}: [sweep] {e}") from None
     return {
         "base": data,
         "grid": grid,
-        "random": section.get("random", {}),
-        "samples": section.get("samples", 0),
-        "seed": section.get("seed", 0),
+        "random": random,
+        "samples": samples,
+        "seed": seed,
         "tune": tune,
     }

@@ -27,7 +27,7 @@ import numpy as np
 
 from gzmp import config
 from gzmp.errors import InvalidArgumentError
-from gzmp.sweeps import Backend, _base_mapping, _check_backend, _draw
+from gzmp.sweeps import Backend, _base_mapping, _check_backend, _draw, _hash
 
 __all__ = ["DEFAULT_SPACE", "TuneResult", "tune"]
 
@@ -101,8 +101,7 @@ def tune(
     data = _base_mapping(base)
     walk = data.setdefault("walk", {})
     disturbance = walk.setdefault("disturbance", {})
-    if not disturbance.get("amplitude"):
-        disturbance["amplitude"] = PAPER_DISTURBANCE
+    disturbance.setdefault("amplitude", PAPER_DISTURBANCE)
     config.from_dict(data, source="tune base")
 
     storage = None
@@ -129,29 +128,28 @@ def tune(
         sampler=sampler,
         directions=["minimize", "minimize"],
     )
-    remaining = max(0, trials - len(study.trials))
-    bar = ProgressBar(f"tune ({len(study.trials)} trials before)", enabled=progress)
+    settings = {"base_hash": _hash(data), "space": space, "seeds": seeds, "ham_bound": ham_bound}
+    stored = study.user_attrs.get("settings")
+    if stored is None:
+        study.set_user_attr("settings", json.loads(json.dumps(settings)))
+    elif stored != json.loads(json.dumps(settings)):
+        raise InvalidArgumentError(
+            f"the stored study {study_name!r} in {folder} was run with other settings "
+            f"(base, space, seeds or ham_bound); use another out folder or study_name"
+        )
+    finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    remaining = max(0, trials - len(finished))
+    bar = ProgressBar(f"tune ({len(finished)} trials before)", enabled=progress)
     try:
         with Backend(backend, workers, ray_address) as pool:
             for done in range(remaining):
                 trial = study.ask()
-                params = {k: _suggest(trial, k, d) for k, d in space.items()}
-                runs = [{**params, "walk.disturbance.seed": s} for s in range(seeds)]
-                rows = pool.map(data, runs)
-                bad = [r["error"] for r in rows if r["error"]]
-                fell = any(bool(r["fell"]) for r in rows)
-                zmp = max(r["zmp_error_max_m"] for r in rows) if not bad else math.inf
-                ham = max(r["pattern_ham_max"] for r in rows) if not bad else math.inf
-                over = (ham - ham_bound) if ham_bound is not None and math.isfinite(ham) else 0.0
-                values = [1.0 if fell or bad else 0.0, over]
-                trial.set_user_attr("constraints", values)
-                if modern:
-                    trial.set_constraint("fell", values[0])
-                    trial.set_constraint("ham_over_bound", values[1])
-                trial.set_user_attr("rows", rows)
-                study.tell(
-                    trial, [zmp if math.isfinite(zmp) else 1e9, ham if math.isfinite(ham) else 1e9]
-                )
+                try:
+                    values = _evaluate_trial(trial, space, seeds, data, pool, ham_bound, modern)
+                except BaseException:
+                    study.tell(trial, state=optuna.trial.TrialState.FAIL)  # not left RUNNING
+                    raise
+                study.tell(trial, values)
                 bar.update(done + 1, remaining)
     finally:
         bar.close()
@@ -173,6 +171,33 @@ def tune(
         )
         plot_pareto(result, folder / "pareto.png", ham_bound)
     return result
+
+
+def _evaluate_trial(
+    trial: Any,
+    space: Mapping[str, Any],
+    seeds: int,
+    data: Mapping[str, Any],
+    pool: Backend,
+    ham_bound: float | None,
+    modern: bool,
+) -> list[float]:
+    """Walks one trial's weights over the seeds; records constraints; returns the objectives."""
+    params = {k: _suggest(trial, k, d) for k, d in space.items()}
+    runs = [{**params, "walk.disturbance.seed": s} for s in range(seeds)]
+    rows = pool.map(data, runs)
+    bad = [r["error"] for r in rows if r["error"]]
+    fell = any(bool(r["fell"]) for r in rows)
+    zmp = max(r["zmp_error_max_m"] for r in rows) if not bad else math.inf
+    ham = max(r["pattern_ham_max"] for r in rows) if not bad else math.inf
+    over = (ham - ham_bound) if ham_bound is not None and math.isfinite(ham) else 0.0
+    constraints = [1.0 if fell or bad else 0.0, over]
+    trial.set_user_attr("constraints", constraints)
+    trial.set_user_attr("rows", rows)
+    if modern:
+        trial.set_constraint("fell", constraints[0])
+        trial.set_constraint("ham_over_bound", constraints[1])
+    return [zmp if math.isfinite(zmp) else 1e9, ham if math.isfinite(ham) else 1e9]
 
 
 def _result(study: Any) -> TuneResult:
@@ -252,6 +277,6 @@ def plot_pareto(
     ax.set_title("Weight tuning: ZMP error vs angular-momentum use")
     ax.grid(True, linewidth=0.4, alpha=0.6)
     ax.legend(fontsize="small")
-    out = pathlib.Path(path)
-    fig.savefig(out, dpi=110)
-    return out
+    from gzmp.plotting import _save
+
+    return _save(fig, path, 110)

@@ -37,6 +37,7 @@ __all__ = [
     "run",
     "run_experiment",
     "save_log",
+    "validate_experiment",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -123,7 +124,8 @@ def _experiment(name: str, overrides: dict[str, Any]) -> WalkExperiment:
     return dataclasses.replace(EXPERIMENTS[name], **overrides)
 
 
-def _validate(exp: WalkExperiment) -> None:
+def validate_experiment(exp: WalkExperiment) -> None:
+    """Checks what one field alone cannot: the HAM target, the plan's type, the fall limit."""
     if exp.generator not in ("table_cart", "general"):
         raise InvalidArgumentError(
             f"generator must be 'table_cart' or 'general', got {exp.generator!r}"
@@ -174,7 +176,7 @@ def run_experiment(
     from gzmp.models import biped12
     from gzmp.prediction import plan_with_predicted_momentum
 
-    _validate(exp)
+    validate_experiment(exp)
     model: Model = biped12()
     plan = exp.plan()
     gen = Generator(
@@ -237,13 +239,20 @@ def run_experiment(
     settings["controller"] = {**controller_defaults(), **controller}
     log["settings"] = settings
     m = metrics(log, exp)
+    if m["fell"] and log["fell_at"] is None:  # found in the log: the ZMP left the support
+        log = _cut(log, m["fell_at_s"])  # the walk ends there, as for the loop's own criteria
+        log["fell_at"], log["stop_reason"] = m["fell_at_s"], m["stop_reason"]
+        m = {
+            **metrics(log, exp),
+            "fell": True,
+            "fell_at_s": m["fell_at_s"],
+            "stop_reason": m["stop_reason"],
+        }
     if not exp.predicted:  # the generator's open-loop pattern (what it plans before feedback)
         pattern_ham = gen.run(zmp_ref).ham
     m["pattern_ham_max"] = float(np.abs(pattern_ham).max())
     if prediction_info:
         m["prediction"] = prediction_info
-    if m["fell"] and log["fell_at"] is None:  # detected from the log (ZMP off the support)
-        log["fell_at"], log["stop_reason"] = m["fell_at_s"], m["stop_reason"]
     if raise_on_fall and m["fell"]:
         raise RobotFellError(m["fell_at_s"], m["stop_reason"], log, m)
     return log, m
@@ -288,6 +297,16 @@ def support_distance(
             vertices = polygon[np.isfinite(polygon[:, 0])]
             distance[sel] = _edge_distances(vertices, zmp[sel])
     return table[index], distance
+
+
+def _cut(log: dict[str, Any], t_end: float) -> dict[str, Any]:
+    """The log up to (not including) time ``t_end`` [s]: every per-sample array sliced."""
+    n = len(log["t"])
+    k = int(np.searchsorted(log["t"], t_end, side="left"))
+    return {
+        key: value[:k] if isinstance(value, np.ndarray) and value.shape[:1] == (n,) else value
+        for key, value in log.items()
+    }
 
 
 def _longest_outside(t: FloatArray, distance: FloatArray) -> tuple[float, float]:

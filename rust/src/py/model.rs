@@ -219,14 +219,15 @@ impl PyModel {
         // for a core (e.g. behind BLAS threads spinning in the same process).
         const PARALLEL_FROM: usize = 4096;
 
-        /// Worker threads of a large batch: `GZMP_NUM_THREADS` when set to a positive integer, else
-        /// the machine's parallelism (at most 8). Results do not depend on it: every state is computed
-        /// by the same code whichever thread takes it.
+        /// Worker threads of a large batch: `GZMP_NUM_THREADS` when set to a positive integer
+        /// (at most 64), else the machine's parallelism (at most 8). Results do not depend on
+        /// it: every state is computed by the same code whichever thread takes it.
         fn batch_threads() -> usize {
             std::env::var("GZMP_NUM_THREADS")
                 .ok()
                 .and_then(|s| s.trim().parse::<usize>().ok())
                 .filter(|&n| n > 0)
+                .map(|n| n.min(64))
                 .unwrap_or_else(|| {
                     std::thread::available_parallelism()
                         .map_or(1, |n| n.get())
