@@ -9,8 +9,8 @@
 
 use crate::control::controller::{Controller, FootTarget, Targets};
 use crate::control::prediction::{bent_knee_guess, solve_stance, PlanPose, StanceTasks};
-use crate::dynamics::kinematics::axis_rotation;
-use crate::dynamics::spatial::{Motion, Se3, M3, V3};
+use crate::dynamics::kinematics::yaw_rotation;
+use crate::dynamics::spatial::{Motion, Se3, V3};
 use crate::dynamics::{Data, Model};
 use crate::error::{Error, Result};
 use crate::invalid;
@@ -70,10 +70,9 @@ impl FootPlan {
     }
 
     fn target(&self, k: usize) -> FootTarget {
-        let (s, c) = self.yaw[k].sin_cos();
         FootTarget {
             placement: Se3 {
-                rot: axis_rotation(&V3::z(), c, s),
+                rot: yaw_rotation(self.yaw[k]),
                 trans: V3::from(self.position[k]),
             },
             velocity: Motion::new(
@@ -206,11 +205,6 @@ fn check_rows<const W: usize>(name: &str, rows: &[[f64; W]], n: usize) -> Result
     Ok(())
 }
 
-fn yaw_matrix(yaw: f64) -> M3 {
-    let (s, c) = yaw.sin_cos();
-    axis_rotation(&V3::z(), c, s)
-}
-
 /// The standing configuration at the start of `plan`: soles at their first placements, the COM
 /// over the first ZMP reference at `com_height`, the pelvis upright; then sunk by
 /// `penetration` [m].
@@ -240,7 +234,7 @@ pub fn initial_configuration(
             plan.zmp_ref[0][1],
             ground + plan.com_height,
         ),
-        pelvis: yaw_matrix(0.5 * (plan.feet[0].yaw[0] + plan.feet[1].yaw[0])),
+        pelvis: yaw_rotation(0.5 * (plan.feet[0].yaw[0] + plan.feet[1].yaw[0])),
     };
     let mut data = Data::new(model);
     let guess = bent_knee_guess(model, pose.com);
@@ -434,7 +428,7 @@ pub fn walk(
             com: com_t,
             ham: ham_t,
             pelvis: (
-                yaw_matrix(yaw),
+                yaw_rotation(yaw),
                 V3::new(0.0, 0.0, yaw_rate),
                 V3::new(0.0, 0.0, yaw_acc),
             ),

@@ -45,6 +45,13 @@ pub fn axis_rotation(axis: &V3, cos: f64, sin: f64) -> M3 {
     M3::identity() + k * sin + k * k * (1.0 - cos)
 }
 
+/// Rotation by `yaw` [rad] about the world z axis (a heading on flat ground).
+#[inline]
+pub fn yaw_rotation(yaw: f64) -> M3 {
+    let (s, c) = yaw.sin_cos();
+    axis_rotation(&V3::z(), c, s)
+}
+
 /// The quaternion (x, y, z, w) of a free-flyer configuration as a rotation matrix.
 #[inline]
 pub fn quaternion_rotation(x: f64, y: f64, z: f64, w: f64) -> M3 {

@@ -180,3 +180,49 @@ pub fn to_weight(
         )),
     }
 }
+
+/// A float table argument, row-major: shape (N, `width`), or (N,) when `width` is 1; N must be
+/// `n` when given. The error names the argument and the expected shape.
+pub fn to_table(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    n: Option<usize>,
+    width: usize,
+) -> PyResult<Vec<f64>> {
+    let a = to_array(py, obj, name)?;
+    let ok = match (a.shape.as_slice(), width) {
+        ([rows], 1) => n.is_none_or(|n| *rows == n),
+        ([rows, w], _) => *w == width && n.is_none_or(|n| *rows == n),
+        _ => false,
+    };
+    if !ok {
+        let rows = n.map_or("N".to_string(), |n| n.to_string());
+        let expected = if width == 1 {
+            format!("({rows},)")
+        } else {
+            format!("({rows}, {width})")
+        };
+        return Err(invalid(
+            py,
+            format!(
+                "{name} must have shape {expected}, got {}",
+                shape_str(&a.shape)
+            ),
+        ));
+    }
+    Ok(a.data)
+}
+
+/// [`to_table`] as fixed-width rows.
+pub fn to_rows<const W: usize>(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    n: Option<usize>,
+) -> PyResult<Vec<[f64; W]>> {
+    Ok(to_table(py, obj, name, n, W)?
+        .chunks_exact(W)
+        .map(|c| std::array::from_fn(|i| c[i]))
+        .collect())
+}

@@ -3,49 +3,13 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{shape_str, to_array};
+use super::arrays::to_table;
 use super::errors::{guarded_detached, invalid};
 use super::generator::array;
 use super::model::PyModel;
 use crate::control::{predict_momentum, PlanPose, StanceTasks};
-use crate::dynamics::kinematics::axis_rotation;
+use crate::dynamics::kinematics::yaw_rotation;
 use crate::dynamics::spatial::{Se3, V3};
-
-fn column(
-    py: Python<'_>,
-    obj: &Bound<'_, PyAny>,
-    name: &str,
-    n: Option<usize>,
-    width: usize,
-) -> PyResult<Vec<f64>> {
-    let a = to_array(py, obj, name)?;
-    let ok = match (a.shape.as_slice(), width) {
-        ([rows], 1) => n.is_none_or(|n| *rows == n),
-        ([rows, w], _) => *w == width && n.is_none_or(|n| *rows == n),
-        _ => false,
-    };
-    if !ok {
-        let rows = n.map_or("N".to_string(), |n| n.to_string());
-        let expected = if width == 1 {
-            format!("({rows},)")
-        } else {
-            format!("({rows}, {width})")
-        };
-        return Err(invalid(
-            py,
-            format!(
-                "{name} must have shape {expected}, got {}",
-                shape_str(&a.shape)
-            ),
-        ));
-    }
-    Ok(a.data)
-}
-
-fn yaw_rotation(yaw: f64) -> nalgebra::Matrix3<f64> {
-    let (s, c) = yaw.sin_cos();
-    axis_rotation(&V3::z(), c, s)
-}
 
 /// Predicts q, v and the centroidal momentum along a plan: sole positions (N, 3) [m] and
 /// yaws (N,) [rad], COM (N, 3) [m], pelvis yaw (N,) (default: the mean of the feet's),
@@ -71,14 +35,14 @@ pub fn py_predict_momentum<'py>(
     right_frame: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let m = model.inner().clone();
-    let com = column(py, com, "com", None, 3)?;
+    let com = to_table(py, com, "com", None, 3)?;
     let n = com.len() / 3;
-    let lp = column(py, left_position, "left_position", Some(n), 3)?;
-    let ly = column(py, left_yaw, "left_yaw", Some(n), 1)?;
-    let rp = column(py, right_position, "right_position", Some(n), 3)?;
-    let ry = column(py, right_yaw, "right_yaw", Some(n), 1)?;
+    let lp = to_table(py, left_position, "left_position", Some(n), 3)?;
+    let ly = to_table(py, left_yaw, "left_yaw", Some(n), 1)?;
+    let rp = to_table(py, right_position, "right_position", Some(n), 3)?;
+    let ry = to_table(py, right_yaw, "right_yaw", Some(n), 1)?;
     let py_yaw = match pelvis_yaw.filter(|o| !o.is_none()) {
-        Some(y) => column(py, y, "pelvis_yaw", Some(n), 1)?,
+        Some(y) => to_table(py, y, "pelvis_yaw", Some(n), 1)?,
         None => ly.iter().zip(&ry).map(|(a, b)| 0.5 * (a + b)).collect(),
     };
     let frame = |name: &str| {
@@ -90,7 +54,7 @@ pub fn py_predict_momentum<'py>(
         right: frame(right_frame)?,
     };
     let guess = match q_guess.filter(|o| !o.is_none()) {
-        Some(g) => column(py, g, "q_guess", None, 1)?,
+        Some(g) => to_table(py, g, "q_guess", None, 1)?,
         None => crate::control::prediction::bent_knee_guess(
             &m,
             if n > 0 {

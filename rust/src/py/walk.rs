@@ -5,7 +5,7 @@ use numpy::PyArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{shape_str, to_array};
+use super::arrays::{shape_str, to_array, to_rows, to_table};
 use super::errors::{guarded_detached, invalid};
 use super::generator::{array, PyGenerator};
 use super::model::PyModel;
@@ -14,46 +14,6 @@ use crate::control::{
     walk, Controller, ControllerSettings, FootPlan, TaskGains, WalkOptions, WalkPlan, ZmpFeedback,
 };
 use crate::pattern::Generator;
-
-/// An (N, W) float array argument as rows.
-fn rows<const W: usize>(
-    py: Python<'_>,
-    obj: &Bound<'_, PyAny>,
-    name: &str,
-    n: Option<usize>,
-) -> PyResult<Vec<[f64; W]>> {
-    let a = to_array(py, obj, name)?;
-    let ok = match a.shape.as_slice() {
-        [rows, w] => *w == W && n.is_none_or(|n| *rows == n),
-        _ => false,
-    };
-    if !ok {
-        let rows = n.map_or("N".to_string(), |n| n.to_string());
-        return Err(invalid(
-            py,
-            format!(
-                "{name} must have shape ({rows}, {W}), got {}",
-                shape_str(&a.shape)
-            ),
-        ));
-    }
-    Ok(a.data
-        .chunks_exact(W)
-        .map(|c| std::array::from_fn(|i| c[i]))
-        .collect())
-}
-
-/// An (N,) float array argument.
-fn column(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
-    let a = to_array(py, obj, name)?;
-    if a.shape != [n] {
-        return Err(invalid(
-            py,
-            format!("{name} must have shape ({n},), got {}", shape_str(&a.shape)),
-        ));
-    }
-    Ok(a.data)
-}
 
 /// A foot plan from an object with the attributes of `gzmp.footsteps.FootTrajectory`.
 fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<FootPlan> {
@@ -65,7 +25,7 @@ fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<Foo
             )
         })
     };
-    let position = rows::<3>(py, &attr("position")?, &format!("{side}.position"), None)?;
+    let position = to_rows::<3>(py, &attr("position")?, &format!("{side}.position"), None)?;
     let n = position.len();
     let contact_obj = attr("contact")?;
     let contact = to_array(py, &contact_obj, &format!("{side}.contact"))?;
@@ -79,16 +39,28 @@ fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<Foo
         ));
     }
     Ok(FootPlan {
-        velocity: rows::<3>(py, &attr("velocity")?, &format!("{side}.velocity"), Some(n))?,
-        acceleration: rows::<3>(
+        velocity: to_rows::<3>(py, &attr("velocity")?, &format!("{side}.velocity"), Some(n))?,
+        acceleration: to_rows::<3>(
             py,
             &attr("acceleration")?,
             &format!("{side}.acceleration"),
             Some(n),
         )?,
-        yaw: column(py, &attr("yaw")?, &format!("{side}.yaw"), n)?,
-        yaw_rate: column(py, &attr("yaw_rate")?, &format!("{side}.yaw_rate"), n)?,
-        yaw_acc: column(py, &attr("yaw_acc")?, &format!("{side}.yaw_acc"), n)?,
+        yaw: to_table(py, &attr("yaw")?, &format!("{side}.yaw"), Some(n), 1)?,
+        yaw_rate: to_table(
+            py,
+            &attr("yaw_rate")?,
+            &format!("{side}.yaw_rate"),
+            Some(n),
+            1,
+        )?,
+        yaw_acc: to_table(
+            py,
+            &attr("yaw_acc")?,
+            &format!("{side}.yaw_acc"),
+            Some(n),
+            1,
+        )?,
         contact: contact.data.iter().map(|&c| c != 0.0).collect(),
         position,
     })
@@ -222,12 +194,12 @@ pub fn py_walk<'py>(
     initial_penetration: f64,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let zmp_ref = rows::<2>(py, zmp_ref, "zmp_ref", None)?;
+    let zmp_ref = to_rows::<2>(py, zmp_ref, "zmp_ref", None)?;
     let n_g = zmp_ref.len();
     let optional =
         |obj: Option<&Bound<'py, PyAny>>, name: &str| -> PyResult<Option<Vec<[f64; 2]>>> {
             match obj.filter(|o| !o.is_none()) {
-                Some(o) => Ok(Some(rows::<2>(py, o, name, Some(n_g))?)),
+                Some(o) => Ok(Some(to_rows::<2>(py, o, name, Some(n_g))?)),
                 None => Ok(None),
             }
         };
