@@ -3,8 +3,11 @@
 //! the momentum prediction along an 11 s walk-like plan (2,200 samples), and one closed-loop
 //! tick (generator + controller + simulator at 1 iteration) standing.
 
+mod common;
+
 use std::hint::black_box;
 
+use common::{biped, standing_pose};
 use criterion::{criterion_group, criterion_main, Criterion};
 use gzmp::control::{
     predict_momentum, walk, Controller, ControllerSettings, FootPlan, FootTarget, PlanPose,
@@ -13,32 +16,9 @@ use gzmp::control::{
 use gzmp::dynamics::centroidal::com_at;
 use gzmp::dynamics::kinematics::{frame_placement, placements};
 use gzmp::dynamics::spatial::{Motion, Se3, M3, V3};
-use gzmp::dynamics::{model_from_urdf_file, Data, Model, UrdfOptions};
+use gzmp::dynamics::{Data, Model};
 use gzmp::pattern::{Generator, GeneratorConfig, ModelKind};
 use gzmp::sim::{SimSettings, Simulator};
-
-fn biped() -> Model {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/gzmp/models/biped12.urdf");
-    model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf")
-}
-
-fn standing_pose(nq: usize) -> Vec<f64> {
-    let mut q = vec![0.0; nq];
-    q[2] = 0.435_599_268_111_161_3 - 1e-4;
-    q[6] = 1.0;
-    for (k, value) in [
-        (9, -0.35),
-        (10, 0.7),
-        (11, -0.35),
-        (15, -0.35),
-        (16, 0.7),
-        (17, -0.35),
-    ] {
-        q[k] = value;
-    }
-    q
-}
 
 /// Targets that hold the current pose; `swing_left` makes the left foot a task.
 fn holding_targets(model: &Model, q: &[f64], swing_left: bool) -> Targets {

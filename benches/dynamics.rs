@@ -1,8 +1,11 @@
 //! Latency of the dynamics on the paper's biped (nv = 18) and scaling on chains
 //! (`cargo bench --bench dynamics`).
 
+mod common;
+
 use std::hint::black_box;
 
+use common::biped;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use gzmp::dynamics::aba::aba;
 use gzmp::dynamics::centroidal::{centroidal_map, centroidal_momentum};
@@ -10,13 +13,7 @@ use gzmp::dynamics::configuration::{random_configuration, SplitMix64};
 use gzmp::dynamics::crba::crba;
 use gzmp::dynamics::kinematics::{chain_placements, frame_jacobian, velocities, Reference};
 use gzmp::dynamics::rnea::rnea;
-use gzmp::dynamics::{model_from_urdf_file, model_from_urdf_str, Data, Model, UrdfOptions};
-
-fn biped() -> Model {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/gzmp/models/biped12.urdf");
-    model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf loads")
-}
+use gzmp::dynamics::{model_from_urdf_str, Data, Model, UrdfOptions};
 
 /// A serial chain of `n` revolute links with alternating axes.
 fn chain(n: usize) -> Model {

@@ -1,33 +1,16 @@
 //! One simulation step of the paper's biped standing in double support under a joint PD
 //! (`cargo bench --bench simulator`), at 1, 2 and 4 solver iterations (4 is the default).
 
+mod common;
+
 use std::hint::black_box;
 
+use common::{biped, standing_pose};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use gzmp::dynamics::{model_from_urdf_file, UrdfOptions};
 use gzmp::sim::{SimSettings, Simulator};
 
-fn standing_pose(nq: usize) -> Vec<f64> {
-    let mut q = vec![0.0; nq];
-    q[2] = 0.435_599_268_111_161_3 - 1e-4;
-    q[6] = 1.0;
-    for (k, value) in [
-        (9, -0.35),
-        (10, 0.7),
-        (11, -0.35),
-        (15, -0.35),
-        (16, 0.7),
-        (17, -0.35),
-    ] {
-        q[k] = value;
-    }
-    q
-}
-
 fn step(c: &mut Criterion) {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/gzmp/models/biped12.urdf");
-    let model = model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf");
+    let model = biped();
     let q0 = standing_pose(model.nq);
     let mut group = c.benchmark_group("sim_step_double_support");
     for iterations in [1, 2, 4] {
