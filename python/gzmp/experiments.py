@@ -13,7 +13,7 @@ import json
 import pathlib
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -116,17 +116,7 @@ def _predicted_momentum(s: PatternSettings, out: pathlib.Path, results: dict[str
     from gzmp.models import biped12
     from gzmp.prediction import plan_with_predicted_momentum
 
-    gen = Generator(
-        "general",
-        dt=s.dt,
-        com_height=s.prediction_com_height,
-        mass=s.mass,
-        gravity=s.gravity,
-        q_e=s.q_e,
-        r=s.r,
-        lambda_h=s.lambda_h,
-        preview_steps=round(s.preview_time / s.dt),
-    )
+    gen = replace(s, com_height=s.prediction_com_height).generator("general")
     t0 = time.perf_counter()
     planned = plan_with_predicted_momentum(biped12(), gen, s.plan)
     elapsed = time.perf_counter() - t0

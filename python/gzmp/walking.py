@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gzmp._gzmp import Generator, Model, Simulator, controller_defaults, walk
+from gzmp._gzmp import Model, Simulator, controller_defaults, walk
 from gzmp.errors import InvalidArgumentError, RobotFellError
 from gzmp.footsteps import FootstepPlan
 from gzmp.progress import ProgressBar
@@ -173,22 +173,23 @@ def run_experiment(
     :func:`run` does. A fall ends the walk and is reported in the metrics (``fell``,
     ``fell_at_s``, ``stop_reason``), or raised as :class:`gzmp.errors.RobotFellError` with
     ``raise_on_fall``."""
+    from gzmp.config import GeneratorConfig
     from gzmp.models import biped12
     from gzmp.prediction import plan_with_predicted_momentum
 
     validate_experiment(exp)
     model: Model = biped12()
     plan = exp.plan()
-    gen = Generator(
-        exp.generator,
+    gen = GeneratorConfig(
+        model=exp.generator,
         dt=exp.dt,
         com_height=exp.com_height,
         mass=model.mass if exp.mass is None else exp.mass,
         q_e=exp.q_e,
         r=exp.r,
         lambda_h=exp.lambda_h,
-        preview_steps=round(exp.preview_time / exp.dt),
-    )
+        preview_time=exp.preview_time,
+    ).build()
     zmp_ref = plan.zmp_reference(exp.dt)
     kwargs: dict[str, Any] = {}
     prediction_info: dict[str, Any] = {}
