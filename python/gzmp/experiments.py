@@ -43,8 +43,10 @@ class PatternSettings:
 
     def generator(self, model: str, lambda_h: float | None = None) -> Generator:
         """A generator of ``model`` with these settings."""
-        return Generator(
-            model,
+        from gzmp.config import GeneratorConfig
+
+        return GeneratorConfig(
+            model=model,
             dt=self.dt,
             com_height=self.com_height,
             mass=self.mass,
@@ -52,8 +54,8 @@ class PatternSettings:
             q_e=self.q_e,
             r=self.r,
             lambda_h=self.lambda_h if lambda_h is None else lambda_h,
-            preview_steps=round(self.preview_time / self.dt),
-        )
+            preview_time=self.preview_time,
+        ).build()
 
 
 def _metrics(traj: Trajectory) -> dict[str, float]:
