@@ -216,3 +216,18 @@ def test_controller_defaults_round_trip():
         progress=lambda done, total: done < 1000,
     )  # fmt: skip
     assert log["fell_at"] is None
+
+
+def test_zmp_off_the_support_too_long_stops_the_walk_there() -> None:
+    """The support criterion runs inside the loop: the walk ends at its detection time."""
+    from gzmp import walking
+
+    common = {"n_steps": 4, "push_angle": 1.5708, "push_start": 2.5, "push_end": 2.6,
+              "outside_support_limit": 0.002}  # fmt: skip
+    log, m = walking.run("general_predicted", push=15.3, **common)
+    assert m["fell"] and "support polygon" in m["stop_reason"]
+    dt = log["dt"]
+    assert m["fell_at_s"] == pytest.approx(log["t"][-1], abs=2 * dt)
+    assert log["t"][-1] < 2.7 and m["outside_support_max_s"] >= 0.002
+    kept, m_kept = walking.run("general_predicted", push=12.0, **common)
+    assert not m_kept["fell"] and kept["t"].shape == (6000,)

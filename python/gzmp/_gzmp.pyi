@@ -567,6 +567,8 @@ def walk(
     fall_height_ratio: float = 0.7,
     fall_tilt: float = 0.7,
     initial_penetration: float = 1e-4,
+    support_limit: float | None = None,
+    sole_size: tuple[float, float] = ...,  # (0.14, 0.08)
     progress: Callable[[int, int], bool | None] | None = None,
 ) -> dict[str, Any]:
     """Walks in closed loop: ``generator`` (its gains; a fresh online state) at its period,
@@ -575,11 +577,14 @@ def walk(
     the simulator period (N_g · ratio samples); optional known ZMP offset and known HAM
     ``(N_g, 2)``; ``feedback`` of the measured ZMP: ``"off"``, ``"raw"`` or ``"filtered"``
     (``cutoff`` [Hz], ``single_support_only``). The robot starts standing over ``zmp_ref[0]``.
-    Returns the log at the simulator period: t, q, v, tau, zmp (measured), zmp_ref,
-    zmp_pattern, zmp_planned, com, com_ref, ham, ham_ref, foot_wrench (N, 2, 6), foot_cop
-    (N, 2, 3), contact (N, 2), external_force, plus dt, max_base_residual, fell_at,
-    stop_reason, wall_seconds. ``progress(done, total)`` is called every simulated second;
-    returning False stops the walk."""
+    A fall stops the walk: the COM below ``fall_height_ratio`` · ``com_height``, the pelvis
+    tilted past ``fall_tilt`` [rad], or (with ``support_limit`` [s]) the measured ZMP off the
+    planned support polygon — the soles in contact, boxes of ``sole_size`` (length, width) [m]
+    — or no contact for longer than ``support_limit``. Returns the log at the simulator
+    period: t, q, v, tau, zmp (measured), zmp_ref, zmp_pattern, zmp_planned, com, com_ref,
+    ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2), external_force,
+    plus dt, max_base_residual, fell_at, stop_reason, wall_seconds. ``progress(done, total)``
+    is called every simulated second; returning False stops the walk."""
 
 def _panic_for_tests(message: str) -> None:
     """Panics inside the Rust guard; raises ``InternalError`` (for the tests)."""

@@ -74,7 +74,7 @@ class WalkExperiment:
     controller: dict[str, Any] = field(default_factory=dict)  # overrides of controller_defaults()
     footsteps: FootstepPlan | None = None  # the walk; None: the paper's, with n_steps steps
     mass: float | None = None  # [kg] the generator's; None: the robot's (a mismatch if not)
-    outside_support_limit: float = 0.1  # [s] measured ZMP off the planned support this long: a fall
+    outside_support_limit: float = 0.1  # [s] ZMP off the planned support (or no contact): a fall
 
     def plan(self) -> FootstepPlan:
         """The footstep plan: ``footsteps``, or the paper's walk of ``n_steps`` steps."""
@@ -229,7 +229,9 @@ def run_experiment(
         log = walk(
             model, gen, sim, zmp_ref, feet.left, feet.right, exp.com_height,
             feedback=exp.feedback, cutoff=exp.cutoff, single_support_only=exp.single_support_only,
-            controller=controller, progress=_progress(bar), **kwargs,
+            controller=controller, progress=_progress(bar),
+            support_limit=exp.outside_support_limit,
+            sole_size=(plan.foot_length, plan.foot_width), **kwargs,
         )  # fmt: skip
     finally:
         bar.close()
@@ -240,15 +242,6 @@ def run_experiment(
     settings["controller"] = {**controller_defaults(), **controller}
     log["settings"] = settings
     m = metrics(log, exp)
-    if m["fell"] and log["fell_at"] is None:  # found in the log: the ZMP left the support
-        log = _cut(log, m["fell_at_s"])  # the walk ends there, as for the loop's own criteria
-        log["fell_at"], log["stop_reason"] = m["fell_at_s"], m["stop_reason"]
-        m = {
-            **metrics(log, exp),
-            "fell": True,
-            "fell_at_s": m["fell_at_s"],
-            "stop_reason": m["stop_reason"],
-        }
     if not exp.predicted:  # the generator's open-loop pattern (what it plans before feedback)
         pattern_ham = gen.run(zmp_ref).ham
     m["pattern_ham_max"] = float(np.abs(pattern_ham).max())
@@ -300,16 +293,6 @@ def support_distance(
     return table[index], distance
 
 
-def _cut(log: dict[str, Any], t_end: float) -> dict[str, Any]:
-    """The log up to (not including) time ``t_end`` [s]: every per-sample array sliced."""
-    n = len(log["t"])
-    k = int(np.searchsorted(log["t"], t_end, side="left"))
-    return {
-        key: value[:k] if isinstance(value, np.ndarray) and value.shape[:1] == (n,) else value
-        for key, value in log.items()
-    }
-
-
 def _longest_outside(t: FloatArray, distance: FloatArray) -> tuple[float, float]:
     """Start [s] and length [s] of the longest stretch with the measured ZMP outside the planned
     support polygon or without ground contact (distance <= 0 or NaN)."""
@@ -341,14 +324,7 @@ def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
         e = zmp[sel] - ref[sel]
         return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else float("nan")
 
-    fell_at, stop_reason = log["fell_at"], log["stop_reason"]
-    outside_start, outside_s = _longest_outside(t, log["support_polygon_distance"])
-    if fell_at is None and outside_s > exp.outside_support_limit:
-        fell_at = outside_start + exp.outside_support_limit
-        stop_reason = (
-            f"the measured ZMP left the support polygon (or contact was lost) at "
-            f"t = {outside_start:.3f} s for {outside_s:.3f} s (limit {exp.outside_support_limit} s)"
-        )
+    _, outside_s = _longest_outside(t, log["support_polygon_distance"])
     out: dict[str, Any] = {
         "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
         "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)],
@@ -358,9 +334,9 @@ def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
         "com_error_max_m": float(np.abs(com_err).max()),
         "pelvis_tilt_max_deg": float(tilt.max()),
         "ham_max": float(np.abs(log["ham"]).max()),
-        "fell": fell_at is not None,
-        "fell_at_s": fell_at,
-        "stop_reason": stop_reason,
+        "fell": log["fell_at"] is not None,
+        "fell_at_s": log["fell_at"],
+        "stop_reason": log["stop_reason"],
         "outside_support_max_s": outside_s,
         "simulated_s": simulated,
         "planned_s": duration,

@@ -9,6 +9,7 @@
 
 use crate::control::controller::{Controller, FootTarget, Targets};
 use crate::control::prediction::{bent_knee_guess, solve_stance, PlanPose, StanceTasks};
+use crate::control::support::{convex_hull, edge_distance, sole_corners};
 use crate::dynamics::kinematics::yaw_rotation;
 use crate::dynamics::spatial::{Motion, Se3, V3};
 use crate::dynamics::{Data, Model};
@@ -133,6 +134,11 @@ pub struct WalkOptions {
     pub fall_tilt: f64,
     /// Initial sink of the soles into the ground [m] (so both register contact at once).
     pub initial_penetration: f64,
+    /// … or when the measured ZMP stays off the planned support polygon (or contact is lost)
+    /// for longer than this [s]; `None`: not checked.
+    pub support_limit: Option<f64>,
+    /// Sole box (length, width) [m] of the planned support polygon.
+    pub sole_size: [f64; 2],
 }
 
 impl Default for WalkOptions {
@@ -142,6 +148,8 @@ impl Default for WalkOptions {
             fall_height_ratio: 0.7,
             fall_tilt: 0.7,
             initial_penetration: 1e-4,
+            support_limit: None,
+            sole_size: [0.14, 0.08],
         }
     }
 }
@@ -203,6 +211,18 @@ fn check_rows<const W: usize>(name: &str, rows: &[[f64; W]], n: usize) -> Result
         return Err(invalid!("{name} contains NaN or Inf"));
     }
     Ok(())
+}
+
+/// The planned support polygon at sample `n`: the convex hull of the soles in contact.
+fn planned_support(plan: &WalkPlan, n: usize, sole_size: [f64; 2]) -> Vec<[f64; 2]> {
+    let mut corners = Vec::with_capacity(8);
+    for foot in &plan.feet {
+        if foot.contact[n] {
+            let p = foot.position[n];
+            corners.extend(sole_corners([p[0], p[1]], foot.yaw[n], sole_size));
+        }
+    }
+    convex_hull(&corners)
 }
 
 /// The standing configuration at the start of `plan`: soles at their first placements, the COM
@@ -353,6 +373,7 @@ pub fn walk(
     let mut sample = None;
     let fall_height = options.fall_height_ratio * plan.com_height;
     let second = (1.0 / sim_dt).round().max(1.0) as usize;
+    let mut outside_since: Option<(usize, f64)> = None; // first sample off the support
 
     for n in 0..n_s {
         let k = n / ratio;
@@ -505,6 +526,23 @@ pub fn walk(
                 tilt.to_degrees()
             ));
             break;
+        }
+        if let Some(limit) = options.support_limit {
+            let inside = zmp[0].is_finite()
+                && edge_distance(&planned_support(plan, n, options.sole_size), zmp) > 0.0;
+            if inside {
+                outside_since = None;
+            } else {
+                let (first, since) = *outside_since.get_or_insert((n, t));
+                if (n + 1 - first) as f64 * sim_dt > limit {
+                    log.fell_at = Some(since + limit);
+                    log.stop_reason = Some(format!(
+                        "the measured ZMP left the support polygon (or contact was lost) at \
+                         t = {since:.3} s for more than {limit} s"
+                    ));
+                    break;
+                }
+            }
         }
         if (n + 1) % second == 0 && !progress(n + 1, n_s) {
             log.stop_reason = Some(format!("stopped at t = {:.3} s by the caller", t + sim_dt));

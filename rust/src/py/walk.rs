@@ -171,7 +171,8 @@ pub fn py_controller_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
                     zmp_offset = None, ham_known = None, ham_known_rate = None,
                     feedback = "off", cutoff = 20.0, single_support_only = true,
                     controller = None, fall_height_ratio = 0.7, fall_tilt = 0.7,
-                    initial_penetration = 1e-4, progress = None))]
+                    initial_penetration = 1e-4, support_limit = None, sole_size = (0.14, 0.08),
+                    progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn py_walk<'py>(
     py: Python<'py>,
@@ -192,6 +193,8 @@ pub fn py_walk<'py>(
     fall_height_ratio: f64,
     fall_tilt: f64,
     initial_penetration: f64,
+    support_limit: Option<f64>,
+    sole_size: (f64, f64),
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let zmp_ref = to_rows::<2>(py, zmp_ref, "zmp_ref", None)?;
@@ -237,11 +240,31 @@ pub fn py_walk<'py>(
             ));
         }
     }
+    if let Some(limit) = support_limit {
+        if !(limit.is_finite() && limit > 0.0) {
+            return Err(invalid(
+                py,
+                format!("support_limit must be a positive time [s] or None, got {limit}"),
+            ));
+        }
+    }
+    if !(sole_size.0.is_finite()
+        && sole_size.0 > 0.0
+        && sole_size.1.is_finite()
+        && sole_size.1 > 0.0)
+    {
+        return Err(invalid(
+            py,
+            format!("sole_size must be a positive (length, width) [m], got {sole_size:?}"),
+        ));
+    }
     let options = WalkOptions {
         feedback,
         fall_height_ratio,
         fall_tilt,
         initial_penetration,
+        support_limit,
+        sole_size: [sole_size.0, sole_size.1],
     };
     let mut sim = simulator.lock(py);
     let settings = controller_settings(py, controller, sim.settings().dt)?;
