@@ -152,18 +152,12 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from gzmp import sweeps, tuning
+    from gzmp import config, sweeps, tuning
 
     spec = sweeps.load_spec(args.file)
     t = dict(spec["tune"])
     known = {"space", "seeds", "trials", "ham_bound", "study_name", "sampler_seed"}
-    unknown = sorted(set(t) - known)
-    if unknown:
-        from gzmp.errors import ConfigError
-
-        raise ConfigError(
-            f"{args.file}: [tune]: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}"
-        )
+    config.refuse_unknown(t, known, args.file, "tune")
     for key in ("seeds", "trials", "ham_bound"):
         if getattr(args, key) is not None:
             t[key] = getattr(args, key)

@@ -293,17 +293,16 @@ def support_distance(
     return table[index], distance
 
 
-def _longest_outside(t: FloatArray, distance: FloatArray) -> tuple[float, float]:
-    """Start [s] and length [s] of the longest stretch with the measured ZMP outside the planned
-    support polygon or without ground contact (distance <= 0 or NaN)."""
+def _longest_outside(t: FloatArray, distance: FloatArray) -> float:
+    """Length [s] of the longest stretch with the measured ZMP outside the planned support
+    polygon or without ground contact (distance <= 0 or NaN)."""
     outside = ~(np.asarray(distance) > 0.0)
     if not outside.any():
-        return 0.0, 0.0
+        return 0.0
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     edges = np.diff(np.concatenate([[0], outside.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    k = int(np.argmax(ends - starts))
-    return float(t[starts[k]]), float((ends[k] - starts[k]) * dt)
+    return float((ends - starts).max() * dt)
 
 
 def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
@@ -324,7 +323,7 @@ def metrics(log: dict[str, Any], exp: WalkExperiment) -> dict[str, Any]:
         e = zmp[sel] - ref[sel]
         return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else float("nan")
 
-    _, outside_s = _longest_outside(t, log["support_polygon_distance"])
+    outside_s = _longest_outside(t, log["support_polygon_distance"])
     out: dict[str, Any] = {
         "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
         "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)],
