@@ -7,26 +7,29 @@ mod common;
 
 use std::hint::black_box;
 
-use common::{biped, standing_pose};
+use common::{biped_robot, standing_pose};
 use criterion::{criterion_group, criterion_main, Criterion};
 use gzmp::control::{
-    predict_momentum, walk, Controller, ControllerSettings, FootPlan, FootTarget, PlanPose,
-    StanceTasks, Targets, WalkOptions, WalkPlan,
+    predict_momentum, Controller, ControllerSettings, FootTarget, PlanPose, Targets,
 };
 use gzmp::dynamics::centroidal::com_at;
 use gzmp::dynamics::kinematics::{frame_placement, placements};
 use gzmp::dynamics::spatial::{Motion, Se3, M3, V3};
-use gzmp::dynamics::{Data, Model};
+use gzmp::dynamics::Data;
 use gzmp::pattern::{Generator, GeneratorConfig, ModelKind};
+use gzmp::robot::Robot;
 use gzmp::sim::{SimSettings, Simulator};
+use gzmp::walk::{walk, FootPlan, WalkOptions, WalkPlan};
 
 /// Targets that hold the current pose; `swing_left` makes the left foot a task.
-fn holding_targets(model: &Model, q: &[f64], swing_left: bool) -> Targets {
+fn holding_targets(robot: &Robot, q: &[f64], swing_left: bool) -> Targets {
+    let model = &robot.model;
     let mut data = Data::new(model);
     let com = com_at(model, &mut data, q);
     placements(model, &mut data, q);
-    let foot = |name: &str, contact: bool| FootTarget {
-        placement: frame_placement(model, &data, model.frame_index(name).expect("sole")),
+    let [left, right] = robot.sole_frames();
+    let foot = |frame: usize, contact: bool| FootTarget {
+        placement: frame_placement(model, &data, frame),
         velocity: Motion::zero(),
         acceleration: Motion::zero(),
         contact,
@@ -34,19 +37,19 @@ fn holding_targets(model: &Model, q: &[f64], swing_left: bool) -> Targets {
     Targets {
         com: [com, V3::zeros(), V3::zeros()],
         ham: [[0.0; 2]; 2],
-        pelvis: (M3::identity(), V3::zeros(), V3::zeros()),
-        feet: [foot("l_sole", !swing_left), foot("r_sole", true)],
+        base: (M3::identity(), V3::zeros(), V3::zeros()),
+        feet: [foot(left, !swing_left), foot(right, true)],
     }
 }
 
 fn controller_tick(c: &mut Criterion) {
-    let model = biped();
-    let q = standing_pose(model.nq);
-    let v = vec![0.01; model.nv];
+    let robot = biped_robot();
+    let q = standing_pose(robot.model.nq);
+    let v = vec![0.01; robot.model.nv];
     let mut group = c.benchmark_group("controller_tick");
     for (name, swing) in [("double_support", false), ("single_support", true)] {
-        let targets = holding_targets(&model, &q, swing);
-        let mut ctrl = Controller::new(&model, ControllerSettings::default()).expect("controller");
+        let targets = holding_targets(&robot, &q, swing);
+        let mut ctrl = Controller::new(&robot, ControllerSettings::default()).expect("controller");
         ctrl.reset(&q).expect("reset");
         group.bench_function(name, |b| {
             b.iter(|| {
@@ -95,26 +98,20 @@ fn walk_like_plan() -> Vec<PlanPose> {
                     0.04 * (std::f64::consts::PI * walk_t).sin(),
                     0.27,
                 ),
-                pelvis: M3::identity(),
+                base: M3::identity(),
             }
         })
         .collect()
 }
 
 fn prediction(c: &mut Criterion) {
-    let model = biped();
-    let tasks = StanceTasks {
-        left: model.frame_index("l_sole").expect("l_sole"),
-        right: model.frame_index("r_sole").expect("r_sole"),
-    };
+    let robot = biped_robot();
     let plan = walk_like_plan();
-    let guess = gzmp::control::prediction::bent_knee_guess(&model, plan[0].com);
     let mut group = c.benchmark_group("momentum_prediction");
     group.sample_size(10);
     group.bench_function("walk_11s_2200_samples", |b| {
         b.iter(|| {
-            let p = predict_momentum(&model, &tasks, black_box(&plan), 0.005, &guess)
-                .expect("prediction");
+            let p = predict_momentum(&robot, black_box(&plan), 0.005, None).expect("prediction");
             black_box(p.h[0]);
         })
     });
@@ -122,7 +119,8 @@ fn prediction(c: &mut Criterion) {
 }
 
 fn closed_loop(c: &mut Criterion) {
-    let model = biped();
+    let robot = biped_robot();
+    let model = &robot.model;
     let ratio = 5;
     let n_g = 200; // 1 s
     let n_s = n_g * ratio;
@@ -151,13 +149,14 @@ fn closed_loop(c: &mut Criterion) {
         feet: vec!["l_foot".into(), "r_foot".into()],
         ..Default::default()
     };
-    let mut sim = Simulator::new(&model, settings).expect("simulator");
-    let mut ctrl = Controller::new(&model, ControllerSettings::default()).expect("controller");
+    let mut sim = Simulator::new(model, settings).expect("simulator");
+    let mut ctrl = Controller::new(&robot, ControllerSettings::default()).expect("controller");
     let mut group = c.benchmark_group("closed_loop");
     group.sample_size(10);
     group.bench_function("standing_1s_1000_ticks", |b| {
         b.iter(|| {
             let log = walk(
+                &robot,
                 &mut gen,
                 &mut ctrl,
                 &mut sim,

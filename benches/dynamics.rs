@@ -12,7 +12,7 @@ use gzmp::dynamics::centroidal::{centroidal_map, centroidal_momentum};
 use gzmp::dynamics::configuration::{random_configuration, SplitMix64};
 use gzmp::dynamics::crba::crba;
 use gzmp::dynamics::kinematics::{chain_placements, frame_jacobian, velocities, Reference};
-use gzmp::dynamics::rnea::rnea;
+use gzmp::dynamics::rnea::{rnea, Gravity};
 use gzmp::dynamics::{model_from_urdf_str, Data, Model, UrdfOptions};
 
 /// A serial chain of `n` revolute links with alternating axes.
@@ -56,14 +56,14 @@ fn biped_benches(c: &mut Criterion) {
     let mut d = Data::new(&m);
     let (q, v, a) = state(&m, 1);
     let mut tau = vec![0.0; m.nv];
-    rnea(&m, &mut d, &q, &v, &a, None, true);
+    rnea(&m, &mut d, &q, &v, &a, None, Gravity::Included);
     tau.copy_from_slice(&d.out);
     let mut mass = vec![0.0; m.nv * m.nv];
     let mut ag = vec![0.0; 6 * m.nv];
     let mut jac = vec![0.0; 6 * m.nv];
     let sole = m.frame_index("l_sole").expect("l_sole frame");
     c.bench_function("biped/rnea", |b| {
-        b.iter(|| rnea(&m, &mut d, black_box(&q), &v, &a, None, true))
+        b.iter(|| rnea(&m, &mut d, black_box(&q), &v, &a, None, Gravity::Included))
     });
     c.bench_function("biped/aba", |b| {
         b.iter(|| aba(&m, &mut d, black_box(&q), &v, &tau, None).expect("aba"))
@@ -99,10 +99,10 @@ fn scaling(c: &mut Criterion) {
         let m = chain(n);
         let mut d = Data::new(&m);
         let (q, v, a) = state(&m, 2);
-        rnea(&m, &mut d, &q, &v, &a, None, true);
+        rnea(&m, &mut d, &q, &v, &a, None, Gravity::Included);
         let tau = d.out.clone();
         group.bench_with_input(BenchmarkId::new("rnea", n), &n, |b, _| {
-            b.iter(|| rnea(&m, &mut d, black_box(&q), &v, &a, None, true))
+            b.iter(|| rnea(&m, &mut d, black_box(&q), &v, &a, None, Gravity::Included))
         });
         group.bench_with_input(BenchmarkId::new("aba", n), &n, |b, _| {
             b.iter(|| aba(&m, &mut d, black_box(&q), &v, &tau, None).expect("aba"))

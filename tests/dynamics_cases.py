@@ -31,7 +31,7 @@ BIPED12_JOINTS = [
 
 def biped12_path() -> pathlib.Path:
     """The repository's ``biped12.urdf`` (the installed copy is checked in test_biped12.py)."""
-    return REPO / "python" / "gzmp" / "models" / "biped12.urdf"
+    return REPO / "python" / "gzmp" / "robots" / "biped12" / "biped12.urdf"
 
 
 @dataclass(frozen=True)

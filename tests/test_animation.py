@@ -16,8 +16,13 @@ from gzmp.progress import ProgressBar, progress_default
 
 
 @pytest.fixture(scope="module")
-def model() -> gzmp.Model:
-    return gzmp.models.biped12()
+def robot() -> gzmp.Robot:
+    return gzmp.robots.biped12()
+
+
+@pytest.fixture(scope="module")
+def model(robot: gzmp.Robot) -> gzmp.Model:
+    return robot.model
 
 
 @pytest.fixture(scope="module")
@@ -26,9 +31,11 @@ def short_walk() -> dict:
     return log
 
 
-def test_skeleton_links_are_rigid_over_random_configurations(model: gzmp.Model) -> None:
+def test_skeleton_links_are_rigid_over_random_configurations(
+    robot: gzmp.Robot, model: gzmp.Model
+) -> None:
     qs = np.array([model.random_configuration(seed) for seed in range(20)])
-    skel = animation.skeleton(model, qs)
+    skel = animation.skeleton(robot, qs)
     n_bodies = len(model.body_names)
     assert skel.points.shape == (20, n_bodies + 2, 3)  # + the two sole frames
     assert skel.segments.shape == (n_bodies - 1 + 2, 2)
@@ -41,27 +48,30 @@ def test_skeleton_links_are_rigid_over_random_configurations(model: gzmp.Model) 
 
 def test_sole_rectangles_match_the_frame_placement(model: gzmp.Model) -> None:
     q = model.random_configuration(seed=3)
-    skel = animation.skeleton(model, q, sole_size=(0.2, 0.1))
+    wide = gzmp.Robot(model, left_foot="l_sole", right_foot="r_sole", sole_size=(0.2, 0.1))
+    skel = animation.skeleton(wide, q)
     placement = model.frame_placement(q, "l_sole")
     corners = skel.soles[0, 0]
     np.testing.assert_allclose(corners.mean(axis=0), placement[:3, 3], atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(corners[0] - corners[1]), 0.1, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(corners[1] - corners[2]), 0.2, atol=1e-12)
-    with pytest.raises(InvalidArgumentError, match="no frame named 'toe'"):
-        animation.skeleton(model, q, soles=("toe",))
+    with pytest.raises(InvalidArgumentError, match='no link or frame "toe"'):
+        gzmp.Robot(model, left_foot="toe", right_foot="r_sole", sole_size=(0.2, 0.1))
 
 
-def test_plot_robot_writes_a_png(model: gzmp.Model, tmp_path: pathlib.Path) -> None:
-    path = animation.plot_robot(model, model.neutral(), tmp_path / "robot.png")
+def test_plot_robot_writes_a_png(
+    robot: gzmp.Robot, model: gzmp.Model, tmp_path: pathlib.Path
+) -> None:
+    path = animation.plot_robot(robot, model.neutral(), tmp_path / "robot.png")
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_animation_has_one_frame_per_period(
-    model: gzmp.Model, short_walk: dict, tmp_path: pathlib.Path
+    robot: gzmp.Robot, short_walk: dict, tmp_path: pathlib.Path
 ) -> None:
     calls: list[tuple[int, int]] = []
     path = animation.animate_walk(
-        model,
+        robot,
         short_walk,
         tmp_path / "w.gif",
         fps=5.0,
@@ -79,17 +89,19 @@ def test_animation_has_one_frame_per_period(
     [({"path": "w.mp4"}, r"\.gif"), ({"fps": 0.0}, "fps"), ({"speed": -1.0}, "speed")],
 )
 def test_animation_refuses_bad_arguments(
-    model: gzmp.Model, short_walk: dict, tmp_path: pathlib.Path, kwargs: dict, match: str
+    robot: gzmp.Robot, short_walk: dict, tmp_path: pathlib.Path, kwargs: dict, match: str
 ) -> None:
     path = tmp_path / kwargs.pop("path", "w.gif")
     with pytest.raises(InvalidArgumentError, match=match):
-        animation.animate_walk(model, short_walk, path, **kwargs)
+        animation.animate_walk(robot, short_walk, path, **kwargs)
 
 
-def test_animation_refuses_a_one_sample_log(model: gzmp.Model, tmp_path: pathlib.Path) -> None:
+def test_animation_refuses_a_one_sample_log(
+    robot: gzmp.Robot, model: gzmp.Model, tmp_path: pathlib.Path
+) -> None:
     log = {"t": np.zeros(1), "q": model.neutral()[None]}
     with pytest.raises(InvalidArgumentError, match="at least 2"):
-        animation.animate_walk(model, log, tmp_path / "w.gif")
+        animation.animate_walk(robot, log, tmp_path / "w.gif")
 
 
 def test_progress_bar_draws_only_when_enabled(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -267,13 +267,13 @@ def test_models_package() -> None:
     assert path.name == "biped12.urdf"
     assert path.is_file()  # shipped in the wheel (pyproject's maturin include)
     assert ET.parse(path).getroot().get("name") == "biped12"
-    assert models.BIPED12_MASS == TOTAL_MASS
     import gzmp
 
     if not hasattr(gzmp, "Model"):
         pytest.skip("gzmp.Model is not built yet")
     floating, fixed = models.biped12(), models.biped12(floating_base=False)
     assert floating.mass == pytest.approx(TOTAL_MASS, abs=1e-12)
+    assert gzmp.robots.biped12().mass == pytest.approx(TOTAL_MASS, abs=1e-12)
     assert fixed.mass == pytest.approx(TOTAL_MASS - 7.224, abs=1e-12)  # pelvis welded to the world
     assert floating.joint_names == fixed.joint_names == BIPED12_JOINTS
     assert (floating.nq, floating.nv, fixed.nq, fixed.nv) == (19, 18, 12, 12)

@@ -39,8 +39,8 @@ def test_there_are_examples_for_the_paper_and_a_turning_walk() -> None:
 def test_examples_load_and_map_to_an_experiment(path: pathlib.Path) -> None:
     cfg = config.load(path)
     assert cfg.name == path.stem
-    exp = cfg.experiment()
-    assert exp.footsteps == cfg.plan and exp.generator == cfg.generator.model
+    exp = cfg.experiment()  # the configuration, checked as a walk
+    assert exp is cfg and exp.plan == config.from_dict(cfg.to_dict(), source=cfg.source).plan
     json.dumps(cfg.to_dict())  # plain data
     gen = cfg.generator.build()
     assert gen.preview_steps == round(cfg.generator.preview_time / cfg.generator.dt)
@@ -87,9 +87,11 @@ swing_weight = 5
     assert cfg.plan.stride == -0.1 and cfg.plan.turn == -0.1 and cfg.plan.n_steps == 3
     assert cfg.generator.r == 1.0 and isinstance(cfg.generator.r, float)
     exp = cfg.experiment()
-    assert (exp.name, exp.generator, exp.dt, exp.com_height) == ("side", "table_cart", 0.01, 0.25)
-    assert (exp.push, exp.push_angle, exp.push_start, exp.push_end) == (4.0, 1.5, 1.0, 1.2)
-    assert (exp.random_amplitude, exp.seed, exp.feedback, exp.cutoff) == (3.0, 9, "filtered", 12.0)
+    g, w = exp.generator, exp.walk
+    assert (exp.name, g.model, g.dt, g.com_height) == ("side", "table_cart", 0.01, 0.25)
+    assert (w.push.force, w.push.angle, w.push.start, w.push.end) == (4.0, 1.5, 1.0, 1.2)
+    d = w.disturbance
+    assert (d.amplitude, d.seed, w.feedback, w.cutoff) == (3.0, 9, "filtered", 12.0)
     assert exp.controller == {"com": [100.0, 20.0, 1.0], "swing_weight": 5.0}
 
 
@@ -120,7 +122,17 @@ MISTAKES = [
     ("[walk.disturbance]\nseed = -1\n", ["[walk.disturbance]", "seed"]),
     ("[controller]\ncom_wieght = 1\n", ["[controller]", "'com_wieght'", "com_weight"]),
     ("[controller]\ncom = [1, 2]\n", ["[controller]", "com", "3 numbers"]),
-    ("[controller]\nleft_foot = 3\n", ["[controller]", "left_foot", "string"]),
+    ("[controller]\nbase_weight = true\n", ["[controller]", "base_weight", "number"]),
+    ("[robot]\nleft_foot = 3\n", ["[robot]", "left_foot", "string"]),
+    ('[robot]\nleft_foot = "nose"\n', ["[robot]", "left_foot", '"nose"']),
+    ('[robot]\nurdf = "no/such.urdf"\n', ["[robot]", "no/such.urdf", "left_foot", "required"]),
+    (
+        '[robot]\nurdf = "no/such.urdf"\nleft_foot = "a"\nright_foot = "b"\nsole_size = [1, 1]\n',
+        ["[robot]", "no such file", "such.urdf"],
+    ),
+    ("[robot]\nsole_size = [0.2]\n", ["[robot]", "sole_size"]),
+    ("[robot]\nposture = { knee = 0.5 }\n", ["[robot]", "posture", '"knee"']),
+    ('[robot]\nposture = { l_knee = "bent" }\n', ["[robot]", "posture", "number"]),
     ("[plans]\nn_steps = 3\n", ["top level", "'plans'", "plan"]),
     ("plan = 3\n", ["[plan]", "table"]),
     ("name = 3\n", ["name", "label"]),

@@ -30,8 +30,12 @@ def test_the_hierarchy() -> None:
     for cls in faults:
         assert issubclass(cls, errors.GzmpError) and issubclass(cls, RuntimeError), cls
         assert not issubclass(cls, ValueError), cls
-    assert set(errors.__all__) == {c.__name__ for c in (*caller, *faults, errors.GzmpError)}
-    for cls in (*caller, *faults, errors.GzmpError):
+    warned = (errors.ConfigWarning,)
+    for cls in warned:
+        assert issubclass(cls, UserWarning) and not issubclass(cls, errors.GzmpError), cls
+    everything = (*caller, *faults, *warned, errors.GzmpError)
+    assert set(errors.__all__) == {c.__name__ for c in everything}
+    for cls in everything:
         assert getattr(gzmp, cls.__name__) is cls  # importable from gzmp too
 
 
@@ -73,7 +77,7 @@ def test_not_converged_names_max_passes() -> None:
     gen = gzmp.Generator("general", com_height=0.27)
     with pytest.raises(errors.NotConvergedError, match="max_passes = 1"):
         plan_with_predicted_momentum(
-            gzmp.models.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1
+            gzmp.robots.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1
         )
 
 
@@ -91,10 +95,7 @@ def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
 
 
 def test_robot_fell_carries_time_reason_and_log() -> None:
-    exp = walking.EXPERIMENTS["table_cart"]
-    import dataclasses
-
-    pushed = dataclasses.replace(exp, n_steps=2, push=150.0, push_start=0.5, push_end=0.8)
+    pushed = walking.experiment("table_cart", n_steps=2, push=150.0, push_start=0.5, push_end=0.8)
     log, m = walking.run_experiment(pushed)
     assert m["fell"] and m["fell_at_s"] > 0.5  # reported, not raised, by default
     with pytest.raises(errors.RobotFellError, match=r"fell at t = \d+\.\d{3} s") as info:

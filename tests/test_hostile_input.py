@@ -107,11 +107,12 @@ def test_zero_dof_batches_and_huge_limits() -> None:
 
 def test_prediction_needs_vertical_gravity() -> None:
     m = gzmp.Model.from_urdf(gzmp.models.biped12_path(), gravity=[0.0, 0.0, 0.0])
+    robot = gzmp.Robot(m, left_foot="l_sole", right_foot="r_sole", sole_size=(0.14, 0.08))
     plan = gzmp.FootstepPlan()
     feet = plan.swing_trajectories(0.005)
     com = np.column_stack([np.zeros((5, 2)), np.full(5, 0.27)])
     with pytest.raises(gzmp.InvalidArgumentError, match="gravity"):
         gzmp.predict_momentum(
-            m, com, feet.left.position[:5], feet.left.yaw[:5], feet.right.position[:5],
+            robot, com, feet.left.position[:5], feet.left.yaw[:5], feet.right.position[:5],
             feet.right.yaw[:5], 0.005,
         )  # fmt: skip

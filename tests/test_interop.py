@@ -103,4 +103,4 @@ def test_walk_log_loads_without_gzmp(tmp_path: pathlib.Path) -> None:
         np.testing.assert_array_equal(data["zmp"], log["zmp"])
         settings = json.loads(str(data["settings_json"]))
         assert np.isnan(data["fell_at"])
-    assert settings["generator"] == "table_cart" and settings["n_steps"] == 1
+    assert settings["generator"]["model"] == "table_cart" and settings["plan"]["n_steps"] == 1

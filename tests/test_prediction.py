@@ -13,8 +13,13 @@ Z_C = 0.27  # biped12's legs (0.16 + 0.16 m) reach the paper's 0.15 m strides at
 
 
 @pytest.fixture(scope="module")
-def model() -> gzmp.Model:
-    return gzmp.models.biped12()
+def robot() -> gzmp.Robot:
+    return gzmp.robots.biped12()
+
+
+@pytest.fixture(scope="module")
+def model(robot: gzmp.Robot) -> gzmp.Model:
+    return robot.model
 
 
 @pytest.fixture(scope="module")
@@ -26,10 +31,10 @@ def walk() -> tuple[gzmp.FootstepPlan, np.ndarray, object]:
 
 
 @pytest.fixture(scope="module")
-def prediction(model: gzmp.Model, walk: tuple) -> dict:
+def prediction(robot: gzmp.Robot, walk: tuple) -> dict:
     _, com, feet = walk
     return gzmp.predict_momentum(
-        model, com, feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw, DT
+        robot, com, feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw, DT
     )
 
 
@@ -80,9 +85,9 @@ def test_the_legs_carry_the_momentum_the_cart_model_ignores(prediction: dict) ->
     assert 0.005 < offset.max() < 0.05, offset
 
 
-def test_iterating_with_the_generator_settles(model: gzmp.Model) -> None:
+def test_iterating_with_the_generator_settles(robot: gzmp.Robot) -> None:
     gen = gzmp.Generator("general", dt=DT, com_height=Z_C)
-    result = plan_with_predicted_momentum(model, gen, gzmp.FootstepPlan(), tolerance=1e-4)
+    result = plan_with_predicted_momentum(robot, gen, gzmp.FootstepPlan(), tolerance=1e-4)
     assert 2 <= result.passes <= 8, result.passes
     assert result.changes[-1] < 1e-4
     assert all(b < a for a, b in zip(result.changes, result.changes[1:], strict=False))
@@ -92,27 +97,27 @@ def test_iterating_with_the_generator_settles(model: gzmp.Model) -> None:
     assert np.abs(p.zmp - p.zmp_ref).max() < 0.01
 
 
-def test_an_unreachable_plan_is_refused_naming_the_sample(model: gzmp.Model, walk: tuple) -> None:
+def test_an_unreachable_plan_is_refused_naming_the_sample(robot: gzmp.Robot, walk: tuple) -> None:
     _, com, feet = walk
     high = com.copy()
     high[:, 2] = 0.31  # straight legs reach 0.315 m standing, not in mid-stride
     with pytest.raises(gzmp.InvalidArgumentError, match=r"not reachable at sample \d+"):
         gzmp.predict_momentum(
-            model, high, feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw, DT
+            robot, high, feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw, DT
         )
 
 
-def test_bad_arguments(model: gzmp.Model, walk: tuple) -> None:
+def test_bad_arguments(robot: gzmp.Robot, model: gzmp.Model, walk: tuple) -> None:
     _, com, feet = walk
     args = (feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw)
     with pytest.raises(gzmp.InvalidArgumentError, match="left_position"):
-        gzmp.predict_momentum(model, com, feet.left.position[:-1], *args[1:], DT)
+        gzmp.predict_momentum(robot, com, feet.left.position[:-1], *args[1:], DT)
     with pytest.raises(gzmp.InvalidArgumentError, match="com"):
-        gzmp.predict_momentum(model, com[:, :2], *args, DT)
+        gzmp.predict_momentum(robot, com[:, :2], *args, DT)
     with pytest.raises(gzmp.InvalidArgumentError, match="frame"):
-        gzmp.predict_momentum(model, com, *args, DT, left_frame="nose")
+        gzmp.Robot(model, left_foot="nose", right_foot="r_sole", sole_size=(0.14, 0.08))
     with pytest.raises(gzmp.InvalidArgumentError, match="dt"):
-        gzmp.predict_momentum(model, com, *args, -1.0)
+        gzmp.predict_momentum(robot, com, *args, -1.0)
     fixed = gzmp.models.biped12(floating_base=False)
     with pytest.raises(gzmp.InvalidArgumentError, match="floating"):
-        gzmp.predict_momentum(fixed, com, *args, DT)
+        gzmp.Robot(fixed, left_foot="l_sole", right_foot="r_sole", sole_size=(0.14, 0.08))

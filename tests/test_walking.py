@@ -29,7 +29,7 @@ def test_short_walk_does_not_fall(walks, name):
     assert not m["fell"], m["stop_reason"]
     assert m["simulated_s"] == pytest.approx(m["planned_s"], abs=1e-9)
     assert m["support_margin_min_m"] > 0.0  # the measured ZMP stayed inside the polygon
-    assert m["pelvis_tilt_max_deg"] < 5.0
+    assert m["base_tilt_max_deg"] < 5.0
     # The controller's inverse dynamics balances the motion exactly (base rows of RNEA).
     assert m["max_base_residual"] < 1e-8
 
@@ -138,7 +138,7 @@ def test_unknown_experiment_and_override_are_refused(tmp_path):
     with pytest.raises(InvalidArgumentError, match="unknown experiment"):
         walking.run("moonwalk")
     with pytest.raises(InvalidArgumentError, match="unknown override"):
-        walking.run("table_cart", stride=0.2)
+        walking.run("table_cart", stride_length=0.2)
     with pytest.raises(InvalidArgumentError, match="generator"):
         walking.run("table_cart", generator="cart")
     with pytest.raises(InvalidArgumentError, match="unknown experiment"):
@@ -147,56 +147,56 @@ def test_unknown_experiment_and_override_are_refused(tmp_path):
 
 
 def _inputs(n_steps: int = 1):
-    model = biped12()
+    robot = gzmp.robots.biped12()
     plan = gzmp.FootstepPlan(n_steps=n_steps)
     gen = gzmp.Generator("table_cart", dt=0.005, com_height=0.27, preview_steps=400)
-    sim = gzmp.Simulator(model, dt=1e-3, iterations=1)
+    sim = gzmp.Simulator(robot.model, dt=1e-3, iterations=1, feet=list(robot.foot_links))
     feet = plan.swing_trajectories(1e-3)
-    return model, gen, sim, plan.zmp_reference(0.005), feet
+    return robot, gen, sim, plan.zmp_reference(0.005), feet
 
 
 def test_walk_refuses_bad_input():
-    model, gen, sim, zref, feet = _inputs()
+    robot, gen, sim, zref, feet = _inputs()
     with pytest.raises(InvalidArgumentError, match="zmp_ref must have shape"):
-        walk(model, gen, sim, zref[:, :1], feet.left, feet.right, 0.27)
+        walk(robot, gen, sim, zref[:, :1], feet.left, feet.right, 0.27)
     with pytest.raises(InvalidArgumentError, match="samples"):
-        walk(model, gen, sim, zref[:-1], feet.left, feet.right, 0.27)
+        walk(robot, gen, sim, zref[:-1], feet.left, feet.right, 0.27)
     with pytest.raises(InvalidArgumentError, match="feedback"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, feedback="loud")
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, feedback="loud")
     with pytest.raises(InvalidArgumentError, match="unknown controller setting"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"foo": 1.0})
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"foo": 1.0})
     with pytest.raises(InvalidArgumentError, match="com_weight"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com_weight": -1})
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com_weight": -1})
     with pytest.raises(InvalidArgumentError, match=r"com.*\(kp, kv, ki\)"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com": (1.0, 2.0)})
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com": (1.0, 2.0)})
     with pytest.raises(InvalidArgumentError, match="com_height"):
-        walk(model, gen, sim, zref, feet.left, feet.right, -0.27)
+        walk(robot, gen, sim, zref, feet.left, feet.right, -0.27)
     with pytest.raises(InvalidArgumentError, match="FootTrajectory"):
-        walk(model, gen, sim, zref, object(), feet.right, 0.27)
+        walk(robot, gen, sim, zref, object(), feet.right, 0.27)
     with pytest.raises(InvalidArgumentError, match="zmp_offset"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, zmp_offset=np.zeros((3, 2)))
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, zmp_offset=np.zeros((3, 2)))
     bad = np.array(zref)
     bad[5, 0] = np.nan
     with pytest.raises(InvalidArgumentError, match="non-finite"):
-        walk(model, gen, sim, bad, feet.left, feet.right, 0.27)
-    with pytest.raises(InvalidArgumentError, match=r"no frame|sole"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, controller={"left_foot": "nose"})
+        walk(robot, gen, sim, bad, feet.left, feet.right, 0.27)
+    with pytest.raises(InvalidArgumentError, match='unknown controller setting "left_foot"'):
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"left_foot": "nose"})
     with pytest.raises(InvalidArgumentError, match="not reachable"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.6)
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.6)
     gen10 = gzmp.Generator("table_cart", dt=0.0025, com_height=0.27, preview_steps=400)
     with pytest.raises(InvalidArgumentError, match=r"samples|multiple"):
-        walk(model, gen10, sim, zref, feet.left, feet.right, 0.27)
+        walk(robot, gen10, sim, zref, feet.left, feet.right, 0.27)
 
 
 def test_progress_callback_can_stop_and_its_errors_propagate():
-    model, gen, sim, zref, feet = _inputs()
+    robot, gen, sim, zref, feet = _inputs()
     seen: list[tuple[int, int]] = []
 
     def stop_after_one(done: int, total: int) -> bool:
         seen.append((done, total))
         return False
 
-    log = walk(model, gen, sim, zref, feet.left, feet.right, 0.27, progress=stop_after_one)
+    log = walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, progress=stop_after_one)
     assert seen == [(1000, len(feet.time))]
     assert len(log["t"]) == 1000 and "stopped" in log["stop_reason"]
 
@@ -204,15 +204,15 @@ def test_progress_callback_can_stop_and_its_errors_propagate():
         raise RuntimeError("from the callback")
 
     with pytest.raises(RuntimeError, match="from the callback"):
-        walk(model, gen, sim, zref, feet.left, feet.right, 0.27, progress=boom)
+        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, progress=boom)
 
 
 def test_controller_defaults_round_trip():
     d = controller_defaults()
-    assert d["left_foot"] == "l_sole" and len(d["com"]) == 3
-    model, gen, sim, zref, feet = _inputs()
+    assert "left_foot" not in d and len(d["com"]) == 3  # the soles are the robot's
+    robot, gen, sim, zref, feet = _inputs()
     log = walk(
-        model, gen, sim, zref, feet.left, feet.right, 0.27, controller=d,
+        robot, gen, sim, zref, feet.left, feet.right, 0.27, controller=d,
         progress=lambda done, total: done < 1000,
     )  # fmt: skip
     assert log["fell_at"] is None

@@ -3,11 +3,12 @@
 #![allow(dead_code)]
 
 use gzmp::dynamics::{model_from_urdf_file, Model, UrdfOptions};
+use gzmp::robot::{Robot, RobotDescription};
 
-/// The packaged 12-dof biped (`python/gzmp/models/biped12.urdf`), floating base.
+/// The packaged 12-dof biped (`python/gzmp/robots/biped12/biped12.urdf`), floating base.
 pub fn biped() -> Model {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/gzmp/models/biped12.urdf");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("python/gzmp/robots/biped12/biped12.urdf");
     model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf loads")
 }
 
@@ -27,4 +28,27 @@ pub fn standing_pose(nq: usize) -> Vec<f64> {
         q[k] = value;
     }
     q
+}
+
+/// biped12 as a walking robot: its soles, bent knees (a bench input; the packaged description
+/// is `python/gzmp/robots/biped12/robot.toml`).
+pub fn biped_robot() -> Robot {
+    let posture = ["l", "r"]
+        .iter()
+        .flat_map(|s| {
+            [
+                (format!("{s}_hip_pitch"), -0.35),
+                (format!("{s}_knee"), 0.7),
+                (format!("{s}_ankle_pitch"), -0.35),
+            ]
+        })
+        .collect();
+    let d = RobotDescription {
+        left_foot: "l_sole".into(),
+        right_foot: "r_sole".into(),
+        sole_size: [0.14, 0.08],
+        posture,
+        ..Default::default()
+    };
+    Robot::new(&biped(), &d).expect("biped12 robot")
 }

@@ -14,13 +14,14 @@ equation is exact for the full multibody dynamics. The numerics run in Rust (``g
 
 from __future__ import annotations
 
-from gzmp import errors, models
+from gzmp import errors, models, robots
 from gzmp._gzmp import (
     MAX_PREVIEW_STEPS,
     Gains,
     Generator,
     Model,
     PatternSample,
+    Robot,
     Simulator,
     Trajectory,
     __version__,
@@ -30,6 +31,7 @@ from gzmp._gzmp import (
 )
 from gzmp.errors import (
     ConfigError,
+    ConfigWarning,
     EmptyQueueError,
     GzmpError,
     InternalError,
@@ -64,6 +66,7 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "MAX_PREVIEW_STEPS",
     "ConfigError",
+    "ConfigWarning",
     "EmptyQueueError",
     "FootstepPlan",
     "Gains",
@@ -76,6 +79,7 @@ __all__ = [
     "NoStabilizingSolutionError",
     "NotConvergedError",
     "PatternSample",
+    "Robot",
     "RobotFellError",
     "SimulationDivergedError",
     "Simulator",
@@ -86,5 +90,6 @@ __all__ = [
     "models",
     "paper_walk",
     "predict_momentum",
+    "robots",
     "walk",
 ]

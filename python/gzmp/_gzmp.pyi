@@ -13,12 +13,14 @@ __all__ = [
     "Generator",
     "Model",
     "PatternSample",
+    "Robot",
     "Simulator",
     "Trajectory",
     "__version__",
     "_panic_for_tests",
     "controller_defaults",
     "predict_momentum",
+    "support_polygon",
     "walk",
 ]
 
@@ -521,35 +523,113 @@ class Simulator:
         log: time, q, v, tau, zmp, total_force, foot_force, foot_cop, in_contact,
         external_force (one row per step, the state after it)."""
 
+@final
+class Robot:
+    """A robot ready to walk: a floating-base :class:`Model` plus its two soles (the link or
+    frame of each, z up and x forward when the foot is flat; a frame is added at each sole
+    centre when ``sole_offset`` is given, (3,) for both soles or (2, 3) [m]), their box
+    ``sole_size`` (length, width) [m], the ``base`` link (orientation task, pushes; default the
+    root), a nominal ``posture`` {joint: value [rad or m]} (unnamed joints at 0, clamped into
+    their limits), the ``locked_joints`` held at their posture value, and the walking
+    ``com_height`` [m] (default: that of the nominal stance). Names that do not exist, a foot
+    under the base, a sole frame not pointing up, or the left foot not to the left raise
+    ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads packaged descriptions."""
+
+    def __new__(
+        cls,
+        model: Model,
+        *,
+        left_foot: str,
+        right_foot: str,
+        sole_size: ArrayLike,
+        sole_offset: ArrayLike | None = None,
+        base: str | None = None,
+        posture: dict[str, float] | None = None,
+        locked_joints: list[str] | None = None,
+        com_height: float | None = None,
+        name: str | None = None,
+    ) -> Robot: ...
+    @property
+    def name(self) -> str:
+        """Label."""
+    @property
+    def model(self) -> Model:
+        """The model walked (reduced by the locked joints, with the sole-centre frames)."""
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+    @property
+    def gravity(self) -> float:
+        """Gravity's magnitude [m/s²]."""
+    @property
+    def sole_frames(self) -> tuple[str, str]:
+        """The left and right sole-centre frames in ``model``."""
+    @property
+    def feet(self) -> tuple[str, str]:
+        """The links or frames the description named as feet."""
+    @property
+    def foot_links(self) -> tuple[str, str]:
+        """The links of the bodies the feet move with."""
+    @property
+    def sole_size(self) -> tuple[float, float]:
+        """Sole box (length, width) [m]."""
+    @property
+    def base(self) -> str:
+        """The base frame."""
+    @property
+    def base_link(self) -> str:
+        """The link of the base frame's body (pushes act on it)."""
+    @property
+    def posture(self) -> NDArray[np.float64]:
+        """Nominal configuration (nq,): the base at the origin, upright."""
+    @property
+    def locked_joints(self) -> dict[str, float]:
+        """Locked joints and their values."""
+    @property
+    def com_height(self) -> float:
+        """Walking COM height above the soles [m]."""
+    @property
+    def nominal_com_height(self) -> float:
+        """COM height above the soles at the nominal posture [m]."""
+    @property
+    def step_width(self) -> float:
+        """Lateral distance between the sole centres at the nominal posture [m]."""
+    @property
+    def leg_length(self) -> float:
+        """Height of the hip above the sole with straight legs [m]."""
+
 def predict_momentum(
-    model: Model,
+    robot: Robot,
     com: ArrayLike,
     left_position: ArrayLike,
     left_yaw: ArrayLike,
     right_position: ArrayLike,
     right_yaw: ArrayLike,
     dt: float,
-    pelvis_yaw: ArrayLike | None = None,
+    base_yaw: ArrayLike | None = None,
     q_guess: ArrayLike | None = None,
-    left_frame: str = "l_sole",
-    right_frame: str = "r_sole",
 ) -> dict[str, Any]:
-    """The legs' momentum along a plan: solves the 18 stance tasks (two sole placements
-    (N, 3) [m] with yaws (N,) [rad], COM (N, 3) [m], upright pelvis with ``pelvis_yaw``
-    (default the mean foot yaw)) for q at every sample (Newton, warm-started), takes v by
-    central differences, and returns q (N, nq), v (N, nv), h (N, 6), h_rate (N, 6),
-    ham (N, 2), ham_rate (N, 2), zmp_offset (N, 2) = S Ḣ/(M g) [m], iterations (N,) and
-    max_residual. A plan the legs cannot reach raises ``InvalidArgumentError`` naming the
-    sample."""
+    """The momentum along a plan: solves the stance tasks (two sole placements (N, 3) [m]
+    with yaws (N,) [rad], COM (N, 3) [m], the base upright with ``base_yaw`` (default the mean
+    foot yaw); the rest of the robot held at its posture) for q at every sample (Newton,
+    warm-started), takes v by central differences, and returns q (N, nq), v (N, nv),
+    h (N, 6), h_rate (N, 6), ham (N, 2), ham_rate (N, 2), zmp_offset (N, 2) = S Ḣ/(M g) [m],
+    iterations (N,) and max_residual. A plan the robot cannot reach raises
+    ``InvalidArgumentError`` naming the sample and the joints at their limits."""
 
 def controller_defaults() -> dict[str, Any]:
-    """The pattern controller's default settings: ``left_foot``/``right_foot`` (sole frames),
-    ``com``, ``ham``, ``swing``, ``pelvis``, ``posture`` gains ``(kp, kv, ki)``, the task
-    weights ``com_weight``, ``ham_weight``, ``swing_weight``, ``pelvis_weight``,
-    ``posture_weight``, ``contact_damping`` [1/s] and ``regularization``."""
+    """The pattern controller's default settings: ``com``, ``ham``, ``swing``, ``base``,
+    ``posture`` gains ``(kp, kv, ki)``, the task weights ``com_weight``, ``ham_weight``,
+    ``swing_weight``, ``base_weight``, ``posture_weight`` (every joint), ``upper_body_weight``
+    (the joints off the legs), ``contact_damping`` [1/s] and ``regularization``. The soles
+    and the base are the robot's."""
+
+def support_polygon(soles: ArrayLike, sole_size: tuple[float, float]) -> NDArray[np.float64]:
+    """The convex hull (V, 2) [m], counter-clockwise, of the sole boxes ``soles`` (K, 3)
+    [x, y, yaw] (K ≤ 2) of ``sole_size`` (length, width) [m] — the walk's own polygon code."""
 
 def walk(
-    model: Model,
+    robot: Robot,
     generator: Generator,
     simulator: Simulator,
     zmp_ref: ArrayLike,
@@ -568,23 +648,24 @@ def walk(
     fall_tilt: float = 0.7,
     initial_penetration: float = 1e-4,
     support_limit: float | None = None,
-    sole_size: tuple[float, float] = ...,  # (0.14, 0.08)
     progress: Callable[[int, int], bool | None] | None = None,
 ) -> dict[str, Any]:
-    """Walks in closed loop: ``generator`` (its gains; a fresh online state) at its period,
-    the pattern controller and ``simulator`` at the simulator's. ``zmp_ref (N_g, 2)`` [m] at
-    the generator period; ``left``/``right`` are ``gzmp.footsteps.FootTrajectory`` sampled at
-    the simulator period (N_g · ratio samples); optional known ZMP offset and known HAM
-    ``(N_g, 2)``; ``feedback`` of the measured ZMP: ``"off"``, ``"raw"`` or ``"filtered"``
-    (``cutoff`` [Hz], ``single_support_only``). The robot starts standing over ``zmp_ref[0]``.
-    A fall stops the walk: the COM below ``fall_height_ratio`` · ``com_height``, the pelvis
-    tilted past ``fall_tilt`` [rad], or (with ``support_limit`` [s]) the measured ZMP off the
-    planned support polygon — the soles in contact, boxes of ``sole_size`` (length, width) [m]
-    — or no contact for longer than ``support_limit``. Returns the log at the simulator
-    period: t, q, v, tau, zmp (measured), zmp_ref, zmp_pattern, zmp_planned, com, com_ref,
-    ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2), external_force,
-    plus dt, max_base_residual, fell_at, stop_reason, wall_seconds. ``progress(done, total)``
-    is called every simulated second; returning False stops the walk."""
+    """Walks ``robot`` in closed loop: ``generator`` (its gains; a fresh online state) at its
+    period, the pattern controller and ``simulator`` (of ``robot.model``) at the simulator's.
+    ``zmp_ref (N_g, 2)`` [m] at the generator period; ``left``/``right`` are
+    ``gzmp.footsteps.FootTrajectory`` sampled at the simulator period (N_g · ratio samples);
+    optional known ZMP offset and known HAM ``(N_g, 2)``; ``feedback`` of the measured ZMP:
+    ``"off"``, ``"raw"`` or ``"filtered"`` (``cutoff`` [Hz], ``single_support_only``). The
+    robot starts standing over ``zmp_ref[0]``. A fall stops the walk: the COM below
+    ``fall_height_ratio`` · ``com_height``, the base tilted past ``fall_tilt`` [rad], or (with
+    ``support_limit`` [s]) the measured ZMP off the planned support polygon — the robot's soles
+    in contact — or no contact for longer than ``support_limit``. Returns the log at the
+    simulator period: t, q, v, tau, zmp (measured), zmp_ref, zmp_pattern, zmp_planned, com,
+    com_ref, ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2),
+    external_force, support_polygon (N, 8, 2) (NaN-padded), support_polygon_distance (N,)
+    [m] (positive inside, NaN without contact), tilt (N,) [rad], plus dt, max_base_residual,
+    fell_at, stop_reason, wall_seconds. ``progress(done, total)`` is called every simulated
+    second; returning False stops the walk."""
 
 def _panic_for_tests(message: str) -> None:
     """Panics inside the Rust guard; raises ``InternalError`` (for the tests)."""

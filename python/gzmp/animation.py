@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import pathlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,33 +49,31 @@ class Skeleton:
     soles: FloatArray
 
 
-def _side_of(name: str) -> int:
-    lower = name.lower()
-    if lower.startswith(("l_", "left")):
-        return 1
-    if lower.startswith(("r_", "right")):
-        return -1
-    return 0
+def _leg_sides(parents: list[int], feet: tuple[int, int]) -> list[int]:
+    """Per body: +1 on the chain above the left foot only, -1 above the right foot only, 0
+    elsewhere (the legs' colours; found from the tree, not from names)."""
+
+    def chain(b: int) -> set[int]:
+        out = set()
+        while b >= 0:
+            out.add(b)
+            b = parents[b]
+        return out
+
+    left, right = chain(feet[0]), chain(feet[1])
+    return [1 if b in left - right else -1 if b in right - left else 0 for b in range(len(parents))]
 
 
-def skeleton(
-    model: Any,
-    q: Any,
-    soles: Sequence[str] = ("l_sole", "r_sole"),
-    sole_size: tuple[float, float] = (0.14, 0.08),
-) -> Skeleton:
-    """The stick figure of ``model`` at configurations ``q`` ``(B, nq)`` (or ``(nq,)``).
-
-    ``soles``: frame names drawn as rectangles of ``sole_size`` = (length, width) [m].
-    """
+def skeleton(robot: Any, q: Any) -> Skeleton:
+    """The stick figure of ``robot`` (a :class:`gzmp.Robot`) at configurations ``q``
+    ``(B, nq)`` (or ``(nq,)``), its soles drawn as rectangles of its sole size."""
+    model = robot.model
     q = np.atleast_2d(np.asarray(q, dtype=np.float64))
     bodies = list(model.body_names)
     parents = list(model.body_parents)
     frame_names = list(model.frame_names)
     frame_bodies = list(model.frame_bodies)
-    missing = [s for s in soles if s not in frame_names]
-    if missing:
-        raise InvalidArgumentError(f"soles: no frame named {missing[0]!r} in model {model.name!r}")
+    soles = list(robot.sole_frames)
     extra = [
         (f, b) for f, b in zip(frame_names, frame_bodies, strict=True) if f not in bodies and b >= 0
     ]
@@ -83,8 +81,11 @@ def skeleton(
     points = np.stack([model.frame_placement(q, n)[:, :3, 3] for n in names], axis=1)
     segments = [(p, b) for b, p in enumerate(parents) if p >= 0]
     segments += [(b, len(bodies) + i) for i, (_, b) in enumerate(extra)]
-    sides = [_side_of(names[j]) or _side_of(names[i]) for i, j in segments]
-    length, width = sole_size
+    body_of = dict(zip(frame_names, frame_bodies, strict=True))
+    leg = _leg_sides(parents, (body_of[soles[0]], body_of[soles[1]]))
+    point_body = list(range(len(bodies))) + [b for _, b in extra]
+    sides = [leg[point_body[j]] or leg[point_body[i]] for i, j in segments]
+    length, width = robot.sole_size
     half = np.array([[1, 1, 0], [1, -1, 0], [-1, -1, 0], [-1, 1, 0]], dtype=float)
     half *= [length / 2, width / 2, 0.0]
     corners = []
@@ -95,7 +96,7 @@ def skeleton(
         points=points,
         segments=np.asarray(segments, dtype=np.int64).reshape(-1, 2),
         sides=np.asarray(sides, dtype=np.int64),
-        soles=np.stack(corners, axis=1) if corners else np.zeros((len(q), 0, 4, 3)),
+        soles=np.stack(corners, axis=1),
     )
 
 
@@ -182,18 +183,17 @@ def _apply_limits(axes: dict[str, Axes], lim: dict[str, Any]) -> None:
 
 
 def plot_robot(
-    model: Any,
+    robot: Any,
     q: Any,
     path: str | os.PathLike[str],
     title: str | None = None,
     *,
-    soles: Sequence[str] = ("l_sole", "r_sole"),
-    sole_size: tuple[float, float] = (0.14, 0.08),
     dpi: int = 120,
 ) -> pathlib.Path:
-    """The robot at configuration ``q`` ``(nq,)`` in side, front and top views (PNG; the
-    paper's Fig. 4 is its biped), with the COM marked."""
-    skel = skeleton(model, np.asarray(q, dtype=np.float64)[None], soles, sole_size)
+    """``robot`` (a :class:`gzmp.Robot`) at configuration ``q`` ``(nq,)`` in side, front and
+    top views (PNG; the paper's Fig. 4 is its biped), with the COM marked."""
+    model = robot.model
+    skel = skeleton(robot, np.asarray(q, dtype=np.float64)[None])
     fig = Figure(figsize=(11.0, 4.2), layout="constrained")
     axes = _view_axes(fig, walk=False)
     com = np.asarray(model.center_of_mass(np.asarray(q, dtype=np.float64)))
@@ -215,7 +215,7 @@ def plot_robot(
 
 
 def animate_walk(
-    model: Any,
+    robot: Any,
     log: Any,
     path: str | os.PathLike[str],
     *,
@@ -224,12 +224,11 @@ def animate_walk(
     fps: float = 20.0,
     speed: float = 1.0,
     dpi: int = 70,
-    soles: Sequence[str] = ("l_sole", "r_sole"),
     progress: Callable[[int, int], Any] | None = None,
 ) -> pathlib.Path:
-    """Animates a closed-loop walk: the robot in side and front views, and a top view with the
-    planned footprints, the desired (dashed) and measured (red) ZMP and the COM (blue) tracks
-    drawn up to the current time; pushes are marked.
+    """Animates a closed-loop walk of ``robot`` (a :class:`gzmp.Robot`): side and front views,
+    and a top view with the planned footprints, the desired (dashed) and measured (red) ZMP
+    and the COM (blue) tracks drawn up to the current time; pushes are marked.
 
     ``log``: a walk log (``t (N,)``, ``q (N, nq)``, ``zmp``, ``zmp_ref``, ``com``,
     ``external_force``) as :func:`gzmp.walking.run` returns. ``path``: a ``.gif``.
@@ -247,8 +246,7 @@ def animate_walk(
     dt = float(t[1] - t[0])
     every = max(1, round(speed / (fps * dt)))
     frames = np.arange(0, len(t), every)
-    size = (plan.foot_length, plan.foot_width) if plan is not None else (0.14, 0.08)
-    skel = skeleton(model, np.asarray(log["q"])[frames], soles, size)
+    skel = skeleton(robot, np.asarray(log["q"])[frames])
     zmp, zmp_ref = np.asarray(log["zmp"]), np.asarray(log["zmp_ref"])
     com = np.asarray(log["com"])
     force = np.asarray(log["external_force"])
@@ -343,17 +341,20 @@ def animate_walk(
 
 
 def write_walk_animation(
-    log: Any, plan: Any, path: str | os.PathLike[str], title: str, progress: bool | None = False
+    log: Any,
+    plan: Any,
+    path: str | os.PathLike[str],
+    title: str,
+    progress: bool | None = False,
+    *,
+    robot: Any,
 ) -> pathlib.Path:
-    """:func:`animate_walk` of a biped12 walk at 10 frames per second, with a progress bar
+    """:func:`animate_walk` of a walk of ``robot`` at 10 frames per second, with a progress bar
     (``progress``: True, False, or None for "when stderr is a terminal")."""
-    from gzmp.models import biped12
     from gzmp.progress import ProgressBar
 
     bar = ProgressBar(f"animating {pathlib.Path(path).name}", enabled=progress)
     try:
-        return animate_walk(
-            biped12(), log, path, plan=plan, title=title, fps=10.0, progress=bar.update
-        )
+        return animate_walk(robot, log, path, plan=plan, title=title, fps=10.0, progress=bar.update)
     finally:
         bar.close()

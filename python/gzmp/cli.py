@@ -1,8 +1,9 @@
 """Command line ``gzmp`` (also ``python -m gzmp``):
 
-* ``gzmp reproduce`` — the paper's experiments on the packaged defaults;
+* ``gzmp reproduce [--robot NAME_OR_FILE]`` — the paper's experiments on the packaged
+  defaults, or on another robot;
 * ``gzmp plan FILE.toml --out traj.npz`` — the pattern of a walk of your own;
-* ``gzmp simulate FILE.toml --out DIR`` — the same walk, closed loop on biped12;
+* ``gzmp simulate FILE.toml --out DIR`` — the same walk, closed loop on its robot;
 * ``gzmp bench`` — the headline latencies on this machine;
 * ``gzmp sweep FILE.toml --out DIR`` — many walks over configuration overrides (local or Ray);
 * ``gzmp tune FILE.toml --out DIR`` — weight tuning with Optuna, the Pareto front.
@@ -20,11 +21,27 @@ from typing import Any
 from gzmp._gzmp import __version__
 
 
+def _base(spec: str | None) -> Any:
+    """The base configuration of ``--robot``: a packaged robot's name or a TOML file."""
+    from gzmp import config, robots
+
+    if spec is None:
+        return None
+    if spec in robots.names():
+        return config.from_dict({"robot": {"urdf": spec}}, source=f"<robot {spec}>")
+    return config.load(spec)
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from gzmp.experiments import reproduce
 
     results = reproduce(
-        args.out, only=args.only, seed=args.seed, progress=args.progress, animate=args.animate
+        args.out,
+        only=args.only,
+        seed=args.seed,
+        progress=args.progress,
+        animate=args.animate,
+        base=_base(args.robot),
     )
     if args.only is None:
         _print_patterns(results)
@@ -42,7 +59,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _print_patterns(results: dict[str, Any]) -> None:
-    print(f"gzmp {__version__}: the paper's walk, {results['samples']} samples")
+    print(f"gzmp {__version__}: {results['robot']['name']}, {results['samples']} samples")
     for model, m in results["patterns"].items():
         print(
             f"  {model:10s}  max |p - p_d| = {1e3 * m['zmp_error_max_m']:.2f} mm, "
@@ -58,7 +75,7 @@ def _print_patterns(results: dict[str, Any]) -> None:
     )
     mp = results["momentum_prediction"]
     print(
-        f"  legs' momentum predicted on biped12 (z_c = {mp['com_height_m']} m): "
+        f"  momentum predicted on {results['robot']['name']} (z_c = {mp['com_height_m']} m): "
         f"max |H| = {max(mp['predicted_ham_max']):.2f} kg·m²/s, max ZMP shift = "
         f"{1e3 * max(mp['zmp_offset_max_m']):.1f} mm, settled in {mp['passes']} passes"
     )
@@ -235,21 +252,29 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gzmp",
         description="General ZMP preview control for bipedal walking (Park & Youm): "
-        "pattern generation, closed-loop walks of a 12-dof biped in rapier, benchmarks.",
+        "pattern generation, closed-loop walks of your robot in rapier, benchmarks.",
         epilog="Configuration files are TOML; see examples/*.toml and `pydoc gzmp.config`.",
     )
     parser.add_argument("--version", action="version", version=f"gzmp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     rep = sub.add_parser(
         "reproduce",
-        help="run the paper's experiments on the packaged defaults",
+        help="run the paper's experiments on the packaged defaults (or on --robot)",
         description="Generate the paper's Fig. 2 (table-cart) and Fig. 3 (general, λ_H = 10) "
-        "patterns for its walk, sweep λ_H, draw the biped (Fig. 4), run the closed-loop walks "
-        "of Figs. 5–10 on the 12-dof biped in the rapier simulator, and write logs "
-        "(NAME.npz), PNGs, an animation (GIF), results.json and summary.md.",
+        "patterns for its walk, sweep λ_H, draw the robot (Fig. 4), run the closed-loop walks "
+        "of Figs. 5–10 in the rapier simulator, and write logs (NAME.npz), PNGs, an "
+        "animation (GIF), results.json and summary.md. The robot is the paper's 12-dof biped "
+        "unless --robot names another: a packaged robot or a TOML file whose [robot], [plan] "
+        "and [generator] tables the experiments start from.",
     )
     rep.add_argument("--out", default="results", help="output folder (default: results)")
     rep.add_argument("--only", default=None, metavar="NAME", help="run only this walk")
+    rep.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME_OR_FILE",
+        help="a packaged robot or a configuration file (default: the paper's biped12)",
+    )
     rep.add_argument(
         "--seed", default=None, type=int, help="seed of the random disturbance (default: 0)"
     )
@@ -271,8 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser(
         "simulate",
-        help="walk the TOML file's plan in closed loop on the 12-dof biped",
-        description="Read FILE.toml, run generator → pattern controller → rapier on biped12 "
+        help="walk the TOML file's plan in closed loop on its robot",
+        description="Read FILE.toml, run generator → pattern controller → rapier on its robot "
         "([walk] and [controller] settings), and write the 1 kHz log (.npz), metrics.json, "
         "the walk's figures and an animation into a folder. Exit status 3 if the robot fell.",
     )

@@ -1,11 +1,16 @@
 """Configuration files: one TOML schema for ``gzmp plan``, ``gzmp simulate`` and Python.
 
-A file has up to four tables, every key optional (defaults: the paper's walk at biped12's
-reachable COM height, the general generator with the legs' momentum predicted)::
+A file has up to five tables, every key optional (defaults: the paper's walk on the paper's
+robot, biped12, at its reachable COM height, the general generator with the legs' momentum
+predicted)::
 
     name = "my_walk"                 # a label for outputs
 
-    [plan]                           # gzmp.FootstepPlan's fields
+    [robot]                          # the robot walked (gzmp.robots.RobotConfig)
+    urdf = "biped12"                 # a packaged robot, a URDF path or package://…
+    # left_foot, right_foot, sole_size, base, posture, locked_joints, com_height, …
+
+    [plan]                           # gzmp.FootstepPlan's fields (defaults: the robot's)
     n_steps = 9
     stride = 0.15                    # [m] >= 0; set backward = true to walk backwards
     turn = 0.0                       # [rad] heading change per step
@@ -13,8 +18,8 @@ reachable COM height, the general generator with the legs' momentum predicted)::
     [generator]                      # the pattern generator
     model = "general"                # or "table_cart"
     dt = 0.005                       # [s]
-    com_height = 0.27                # [m]
-    lambda_h = 10.0
+    com_height = 0.27                # [m] (default: the robot's)
+    lambda_h = 10.0                  # (mass and gravity: the robot's)
 
     [walk]                           # the closed loop (gzmp simulate)
     predicted = true                 # preview the legs' predicted momentum
@@ -26,9 +31,11 @@ reachable COM height, the general generator with the legs' momentum predicted)::
     [controller]                     # overrides of gzmp.controller_defaults()
     com_weight = 10.0
 
-:func:`load` reads a file, :func:`from_dict` a mapping; both return a frozen :class:`Config`.
-Unknown keys, values of the wrong type and values out of range raise
-:class:`gzmp.errors.ConfigError` naming the file, the table and the key.
+:func:`load` reads a file, :func:`from_dict` a mapping; both return a frozen :class:`Config`
+whose robot-dependent values (plan geometry, generator mass, COM height, gravity) are resolved
+against its robot. Unknown keys, values of the wrong type and values out of range raise
+:class:`gzmp.errors.ConfigError` naming the file, the table and the key; a generator mass that
+differs from the robot's is a :class:`gzmp.errors.ConfigWarning`.
 """
 
 from __future__ import annotations
@@ -41,12 +48,15 @@ import re
 import sys
 import types
 import typing
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from gzmp.errors import ConfigError, InvalidArgumentError
+from gzmp import robots
+from gzmp.errors import ConfigError, ConfigWarning, InvalidArgumentError, InvalidModelError
 from gzmp.footsteps import FootstepPlan
+from gzmp.robots import RobotConfig
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -58,9 +68,11 @@ __all__ = [
     "DisturbanceConfig",
     "GeneratorConfig",
     "PushConfig",
+    "RobotConfig",
     "WalkConfig",
     "from_dict",
     "load",
+    "resolve_key",
 ]
 
 GENERATOR_MODELS = ("table_cart", "general")
@@ -75,13 +87,14 @@ def _require(ok: bool, key: str, message: str) -> None:
 
 @dataclass(frozen=True)
 class GeneratorConfig:
-    """``[generator]``: the pattern generator (:class:`gzmp.Generator`)."""
+    """``[generator]``: the pattern generator (:class:`gzmp.Generator`). ``com_height``,
+    ``mass`` and ``gravity`` left unset (None) are the robot's (:meth:`resolved`)."""
 
     model: str = "general"  # "table_cart" or "general"
     dt: float = 0.005  # [s] sampling period
-    com_height: float = 0.27  # [m] constant COM height z_c
-    mass: float = 16.424  # [kg] (biped12's; `simulate` requires the robot's)
-    gravity: float = 9.81  # [m/s²]
+    com_height: float | None = None  # [m] constant COM height z_c (default: the robot's)
+    mass: float | None = None  # [kg] (default: the robot's; another value is a warning)
+    gravity: float | None = None  # [m/s²] (default: the robot's; walks require it)
     q_e: float = 1.0  # weight of the ZMP error sum
     r: float = 1e-6  # weight of the inputs
     lambda_h: float = 10.0  # weight of the HAM (general model)
@@ -94,7 +107,8 @@ class GeneratorConfig:
             f"must be one of {', '.join(map(repr, GENERATOR_MODELS))}, got {self.model!r}",
         )
         for key in ("dt", "com_height", "mass", "gravity", "q_e", "r", "preview_time"):
-            _require(getattr(self, key) > 0.0, key, f"must be positive, got {getattr(self, key)}")
+            value = getattr(self, key)
+            _require(value is None or value > 0.0, key, f"must be positive, got {value}")
         _require(self.lambda_h >= 0.0, "lambda_h", f"must be >= 0, got {self.lambda_h}")
         _require(
             self.preview_time >= self.dt,
@@ -107,10 +121,34 @@ class GeneratorConfig:
         """Preview samples N_L = round(preview_time / dt)."""
         return round(self.preview_time / self.dt)
 
+    def resolved(self, robot: Any) -> GeneratorConfig:
+        """Unset values from ``robot`` (a :class:`gzmp.Robot`); a ``mass`` that differs from
+        the robot's is kept with a :class:`~gzmp.errors.ConfigWarning`."""
+        if self.mass is not None and not math.isclose(self.mass, robot.mass, rel_tol=1e-9):
+            warnings.warn(
+                f"[generator] mass = {self.mass} kg differs from the mass of the robot "
+                f"{robot.name!r} ({robot.mass:.6g} kg): the pattern is generated for "
+                f"{self.mass} kg",
+                ConfigWarning,
+                stacklevel=3,
+            )
+        return dataclasses.replace(
+            self,
+            com_height=robot.com_height if self.com_height is None else self.com_height,
+            mass=robot.mass if self.mass is None else self.mass,
+            gravity=robot.gravity if self.gravity is None else self.gravity,
+        )
+
     def build(self) -> Any:
-        """A :class:`gzmp.Generator` with these settings."""
+        """A :class:`gzmp.Generator` with these settings (resolved: every value set)."""
         from gzmp._gzmp import Generator
 
+        unset = [k for k in ("com_height", "mass", "gravity") if getattr(self, k) is None]
+        if unset:
+            raise InvalidArgumentError(
+                f"{', '.join(unset)} unset: resolve the generator against a robot "
+                f"(GeneratorConfig.resolved(robot), as a Config does) or give them"
+            )
         return Generator(
             self.model,
             dt=self.dt,
@@ -178,8 +216,14 @@ class WalkConfig:
     sim_iterations: int = 1  # rapier solver iterations
     push: PushConfig = field(default_factory=PushConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    outside_support_limit: float = 0.1  # [s] ZMP off the planned support (or no contact): a fall
 
     def __post_init__(self) -> None:
+        _require(
+            self.outside_support_limit > 0.0,
+            "outside_support_limit",
+            f"must be positive [s], got {self.outside_support_limit}",
+        )
         _require(
             self.feedback in FEEDBACK_MODES,
             "feedback",
@@ -194,68 +238,147 @@ class WalkConfig:
 
 @dataclass(frozen=True)
 class Config:
-    """A whole configuration: the plan, the generator, the closed loop and controller overrides."""
+    """A whole configuration — the robot, the plan, the generator, the closed loop and
+    controller overrides — and the one description of a walk: ``gzmp plan``, ``gzmp simulate``,
+    the experiments of ``gzmp reproduce``, sweeps and tuning all run a Config. Unset
+    robot-dependent values are resolved against the robot on construction."""
 
     name: str = "walk"
-    plan: FootstepPlan = field(default_factory=FootstepPlan)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    plan: FootstepPlan | None = None  # None: the robot's default walk
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
     walk: WalkConfig = field(default_factory=WalkConfig)
     controller: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<defaults>"  # the file (or "<dict>") it was read from
 
-    def experiment(self) -> Any:
-        """The closed-loop walk as a :class:`gzmp.walking.WalkExperiment`."""
-        from gzmp.walking import WalkExperiment, validate_experiment
-
-        g, w = self.generator, self.walk
-        if g.gravity != 9.81:
-            raise ConfigError(
-                f"{self.source}: [generator] gravity: the simulated biped uses 9.81 m/s², "
-                f"got {g.gravity}"
-            )
+    def __post_init__(self) -> None:
+        base_dir = pathlib.Path(self.source).parent if _is_file(self.source) else None
         try:
-            exp = WalkExperiment(
-                name=self.name,
-                generator=g.model,
-                predicted=w.predicted,
-                track_ham=w.track_ham,
-                feedback=w.feedback,
-                cutoff=w.cutoff,
-                single_support_only=w.single_support_only,
-                push=w.push.force,
-                push_angle=w.push.angle,
-                push_start=w.push.start,
-                push_end=w.push.end,
-                random_amplitude=w.disturbance.amplitude,
-                disturbance_period=w.disturbance.period,
-                disturbance_probability=w.disturbance.probability,
-                seed=w.disturbance.seed,
-                n_steps=self.plan.n_steps,
-                com_height=g.com_height,
-                dt=g.dt,
-                q_e=g.q_e,
-                r=g.r,
-                lambda_h=g.lambda_h,
-                preview_time=g.preview_time,
-                sim_dt=w.sim_dt,
-                sim_iterations=w.sim_iterations,
-                controller=dict(self.controller),
-                footsteps=self.plan,
-                mass=g.mass,
+            description = self.robot.resolved(base_dir)
+            robot = description.build()
+        except (InvalidArgumentError, InvalidModelError) as e:
+            raise ConfigError(f"{self.source}: [robot] {e}") from None
+        object.__setattr__(self, "robot", description)
+        if self.plan is None:
+            plan = FootstepPlan.for_robot(robot, robots.plan_defaults(description))
+            object.__setattr__(self, "plan", plan)
+        object.__setattr__(self, "generator", self.generator.resolved(robot))
+        object.__setattr__(self, "controller", dict(self.controller))
+
+    def built_robot(self) -> Any:
+        """The :class:`gzmp.Robot` walked (cached)."""
+        return self.robot.build()
+
+    def experiment(self) -> Config:
+        """This configuration, checked as a closed-loop walk (what one field alone cannot
+        check: the HAM target, the robot's gravity); raises :class:`ConfigError` naming the
+        file."""
+        g, w = self.generator, self.walk
+        robot = self.built_robot()
+        if g.gravity is not None and not math.isclose(g.gravity, robot.gravity):
+            raise ConfigError(
+                f"{self.source}: [generator] gravity: the simulated robot falls at "
+                f"{robot.gravity} m/s², got {g.gravity}"
             )
-            validate_experiment(exp)
-            return exp
-        except InvalidArgumentError as e:
-            raise ConfigError(f"{self.source}: {e}") from None
+        if w.track_ham and g.model != "general" and not w.predicted:
+            raise ConfigError(
+                f"{self.source}: track_ham needs a HAM target: the general generator or the "
+                f"predicted momentum"
+            )
+        return self
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
+        """A copy with ``overrides`` ({dotted key or unique field name: value}, see
+        :func:`resolve_key`) applied and validated like a file."""
+        data = self.to_dict()
+        for key, value in overrides.items():
+            set_dotted(data, resolve_key(key), value)
+        return from_dict(data, source=self.source)
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as plain data (JSON-ready), the inverse of :func:`from_dict`."""
-        out = dataclasses.asdict(self)
-        out.pop("source")
-        out["controller"] = dict(self.controller)
-        if out["plan"]["stride"] < 0:  # files give a step length and a direction
+        out = {
+            "name": self.name,
+            "robot": self.robot.to_dict(),
+            "plan": dataclasses.asdict(self.plan) if self.plan is not None else {},
+            "generator": dataclasses.asdict(self.generator),
+            "walk": dataclasses.asdict(self.walk),
+            "controller": dict(self.controller),
+        }
+        if out["plan"].get("stride", 0) < 0:  # files give a step length and a direction
             out["plan"]["stride"], out["plan"]["backward"] = -out["plan"]["stride"], True
         return out
+
+
+def _is_file(source: str) -> bool:
+    return not (source.startswith("<") and source.endswith(">"))
+
+
+#: Short names of keys whose field name is not unique or not the name users know.
+ALIASES = {
+    "generator": "generator.model",
+    "push": "walk.push.force",
+    "push_angle": "walk.push.angle",
+    "push_start": "walk.push.start",
+    "push_end": "walk.push.end",
+    "random_amplitude": "walk.disturbance.amplitude",
+    "disturbance_period": "walk.disturbance.period",
+    "disturbance_probability": "walk.disturbance.probability",
+    "seed": "walk.disturbance.seed",
+    "footsteps": "plan",
+}
+
+
+def _leaves(cls: type[Any], prefix: str) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        kind = hints[f.name]
+        if dataclasses.is_dataclass(kind):
+            for leaf, paths in _leaves(kind, f"{prefix}{f.name}.").items():
+                out.setdefault(leaf, []).extend(paths)
+        else:
+            out.setdefault(f.name, []).append(f"{prefix}{f.name}")
+    return out
+
+
+def resolve_key(key: str) -> str:
+    """The dotted path of a configuration key: a dotted path as given (``walk.push.force``), an
+    alias of :data:`ALIASES` (``push``), or a field name found in one table only
+    (``n_steps`` → ``plan.n_steps``). Unknown or ambiguous names raise
+    :class:`InvalidArgumentError`."""
+    if "." in key or key in ("name", "controller", "plan", "robot"):
+        return key
+    if key in ALIASES:
+        return ALIASES[key]
+    found: list[str] = []
+    for table, cls in _TABLES.items():
+        found += _leaves(cls, f"{table}.").get(key, [])
+    if len(found) == 1:
+        return found[0]
+    if not found:
+        raise InvalidArgumentError(
+            f"unknown override {key!r}: not a field of {', '.join(_TABLES)} (use a dotted key "
+            f"such as 'walk.push.force')"
+        )
+    raise InvalidArgumentError(f"override {key!r} is ambiguous: {', '.join(found)}")
+
+
+def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
+    """``data[a][b][c] = value`` for ``dotted = "a.b.c"`` (tables made as needed); a whole
+    :class:`FootstepPlan` for ``plan`` becomes its fields."""
+    if dotted == "plan" and isinstance(value, FootstepPlan):
+        value = dataclasses.asdict(value)
+        if value["stride"] < 0:
+            value["stride"], value["backward"] = -value["stride"], True
+    keys = dotted.split(".")
+    node = data
+    for key in keys[:-1]:
+        child = node.setdefault(key, {})
+        if not isinstance(child, dict):
+            raise InvalidArgumentError(f"override {dotted!r}: {key!r} is not a table")
+        node = child
+    node[keys[-1]] = value
 
 
 # ---------------------------------------------------------------------- reading
@@ -286,14 +409,20 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Config:
     """A :class:`Config` from a mapping shaped like the TOML file (missing keys: defaults)."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: a configuration is a table, got {type(data).__name__}")
-    top = {"name", "plan", "generator", "walk", "controller"}
-    refuse_unknown(data, top, source, "top level")
+    refuse_unknown(data, set(_TABLES) | {"name", "controller"}, source, "top level")
     name = data.get("name", "walk")
     if not isinstance(name, str) or not _NAME.fullmatch(name):
         raise ConfigError(
             f"{source}: name: expected a file-name-safe label (letters, digits, '_', '-', '.', "
             f"not starting with '.'), got {name!r}"
         )
+    robot = _build(RobotConfig, _table(data, "robot", source), source, "robot")
+    base_dir = pathlib.Path(source).parent if _is_file(source) else None
+    try:
+        robot = robot.resolved(base_dir)
+        built = robot.build()
+    except (InvalidArgumentError, InvalidModelError) as e:
+        raise ConfigError(f"{source}: [robot] {e}") from None
     plan_data = dict(_table(data, "plan", source))
     backward = plan_data.pop("backward", False)
     if not isinstance(backward, bool):
@@ -304,11 +433,16 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Config:
             f"{source}: [plan] stride: must be >= 0 (a step length [m]; set backward = true to "
             f"walk backwards), got {stride}"
         )
-    plan = _build(FootstepPlan, plan_data, source, "plan")
+    values = _values(FootstepPlan, plan_data, source, "plan")
+    try:
+        plan = FootstepPlan.for_robot(built, robots.plan_defaults(robot), **values)
+    except InvalidArgumentError as e:
+        raise ConfigError(f"{source}: [plan] {e}") from None
     if backward:
         plan = dataclasses.replace(plan, stride=-plan.stride)
     return Config(
         name=name,
+        robot=robot,
         plan=plan,
         generator=_build(GeneratorConfig, _table(data, "generator", source), source, "generator"),
         walk=_build(WalkConfig, _table(data, "walk", source), source, "walk"),
@@ -333,8 +467,8 @@ def refuse_unknown(data: Mapping[str, Any], known: set[str], source: str, where:
         )
 
 
-def _build(cls: type[Any], data: Mapping[str, Any], source: str, section: str) -> Any:
-    """``cls(**data)`` with every key and value type checked against ``cls``'s fields."""
+def _values(cls: type[Any], data: Mapping[str, Any], source: str, section: str) -> dict[str, Any]:
+    """``data`` with every key and value type checked against ``cls``'s fields."""
     hints = typing.get_type_hints(cls)
     fields = {f.name: hints[f.name] for f in dataclasses.fields(cls)}
     extra = {"plan": {"backward"}}.get(section, set())
@@ -351,6 +485,12 @@ def _build(cls: type[Any], data: Mapping[str, Any], source: str, section: str) -
             values[key] = _build(kind, value, source, f"{section}.{key}")
         else:
             values[key] = _checked(kind, value, source, section, key)
+    return values
+
+
+def _build(cls: type[Any], data: Mapping[str, Any], source: str, section: str) -> Any:
+    """``cls(**data)`` with every key and value type checked against ``cls``'s fields."""
+    values = _values(cls, data, source, section)
     try:
         return cls(**values)
     except InvalidArgumentError as e:
@@ -377,6 +517,18 @@ def _checked(kind: Any, value: Any, source: str, section: str, key: str) -> Any:
     elif kind is str:
         if not isinstance(value, str):
             raise ConfigError(f"{where}: expected a string, got {value!r}")
+    elif typing.get_origin(kind) is tuple:
+        item = typing.get_args(kind)[0]
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where}: expected a list, got {value!r}")
+        value = tuple(
+            _checked(item, x, source, section, f"{key}[{i}]") for i, x in enumerate(value)
+        )
+    elif typing.get_origin(kind) in (Mapping, dict):
+        item = typing.get_args(kind)[1]
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a table {{ name = value, ... }}, got {value!r}")
+        value = {k: _checked(item, v, source, section, f"{key}.{k}") for k, v in value.items()}
     return value
 
 
@@ -404,3 +556,13 @@ def _controller(data: Mapping[str, Any], source: str) -> dict[str, Any]:
         else:
             out[key] = _checked(type(default), value, source, "controller", key)
     return out
+
+
+_TABLES: dict[str, type[Any]] = {
+    "robot": RobotConfig,
+    "plan": FootstepPlan,
+    "generator": GeneratorConfig,
+    "walk": WalkConfig,
+}
+"""The tables of a configuration and their schemas (``[controller]`` is checked against
+:func:`gzmp.controller_defaults`)."""

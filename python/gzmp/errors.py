@@ -9,6 +9,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConfigError",
+    "ConfigWarning",
     "EmptyQueueError",
     "GzmpError",
     "InternalError",
@@ -32,6 +33,11 @@ class InvalidArgumentError(GzmpError, ValueError):
 class ConfigError(InvalidArgumentError):
     """A configuration file (TOML) or mapping is wrong: a missing file, a misspelt key, a value of
     the wrong type or out of range; the message names the file, the section and the key."""
+
+
+class ConfigWarning(UserWarning):
+    """A configuration is valid but questionable, e.g. a generator mass that is not the
+    robot's; the message names the table and the key."""
 
 
 class NoStabilizingSolutionError(GzmpError, ValueError):
@@ -62,7 +68,7 @@ class RobotFellError(GzmpError, RuntimeError):
     """The robot fell during a closed-loop walk (asked for with ``raise_on_fall=True``).
 
     Attributes: ``time`` [s] when the fall was detected, ``reason`` (which criterion: COM
-    height, pelvis tilt, a diverged simulation, or the ZMP off the support polygon), and the
+    height, base tilt, a diverged simulation, or the ZMP off the support polygon), and the
     ``log`` and ``metrics`` of the walk up to then.
     """
 

@@ -19,43 +19,41 @@ from typing import Any
 import numpy as np
 
 from gzmp import plotting
-from gzmp._gzmp import Generator, Trajectory, __version__
+from gzmp._gzmp import Trajectory, __version__
+from gzmp.config import Config, GeneratorConfig
 from gzmp.footsteps import FootstepPlan
+from gzmp.robots import RobotConfig
 
-__all__ = ["PatternSettings", "reproduce", "reproduce_patterns", "run"]
+__all__ = ["PAPER_COM_HEIGHT", "PatternSettings", "reproduce", "reproduce_patterns", "run"]
+
+PAPER_COM_HEIGHT = 0.30
+"""[m] The constant COM height z_c of the paper's section II (Figs. 2–3)."""
 
 
 @dataclass(frozen=True)
 class PatternSettings:
-    """Generator settings of the paper's section II (defaults: the paper's)."""
+    """The patterns of the paper's section II (defaults: the paper's, on the paper's robot):
+    the generator (its unset mass and gravity are the robot's), the plan, the λ_H sweep, and
+    the robot whose momentum is predicted along the plan (at its walking COM height)."""
 
-    dt: float = 0.005  # [s]
-    com_height: float = 0.3  # [m], constant z_c of the 16.424 kg biped
-    mass: float = 16.424  # [kg]
-    gravity: float = 9.81  # [m/s²]
-    q_e: float = 1.0
-    r: float = 1e-6
-    lambda_h: float = 10.0
-    preview_time: float = 2.0  # [s], two 1 s walking steps
-    lambda_sweep: tuple[float, ...] = (1.0, 10.0, 100.0, 1000.0)
-    prediction_com_height: float = 0.27  # [m]: biped12 cannot reach 0.15 m strides at 0.30
+    generator: GeneratorConfig = field(
+        default_factory=lambda: GeneratorConfig(com_height=PAPER_COM_HEIGHT)
+    )
     plan: FootstepPlan = field(default_factory=FootstepPlan)
+    lambda_sweep: tuple[float, ...] = (1.0, 10.0, 100.0, 1000.0)
+    robot: RobotConfig = field(default_factory=RobotConfig)
 
-    def generator(self, model: str, lambda_h: float | None = None) -> Generator:
+    @classmethod
+    def of(cls, config: Config) -> PatternSettings:
+        """The patterns of ``config``'s robot, plan and generator."""
+        return cls(generator=config.generator, plan=config.plan, robot=config.robot)
+
+    def generator_of(self, model: str, lambda_h: float | None = None, **kw: Any) -> Any:
         """A generator of ``model`` with these settings."""
-        from gzmp.config import GeneratorConfig
-
-        return GeneratorConfig(
-            model=model,
-            dt=self.dt,
-            com_height=self.com_height,
-            mass=self.mass,
-            gravity=self.gravity,
-            q_e=self.q_e,
-            r=self.r,
-            lambda_h=self.lambda_h if lambda_h is None else lambda_h,
-            preview_time=self.preview_time,
-        ).build()
+        g = replace(self.generator, model=model, **kw)
+        if lambda_h is not None:
+            g = replace(g, lambda_h=lambda_h)
+        return g.resolved(self.robot.build()).build()
 
 
 def _metrics(traj: Trajectory) -> dict[str, float]:
@@ -75,12 +73,16 @@ def reproduce_patterns(
     s = settings or PatternSettings()
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    zmp_ref = s.plan.zmp_reference(s.dt)
+    zmp_ref = s.plan.zmp_reference(s.generator.dt)
 
     results: dict[str, Any] = {
         "gzmp_version": __version__,
         "machine": {"platform": platform.platform(), "python": platform.python_version()},
-        "settings": {k: v for k, v in asdict(s).items() if k != "plan"},
+        "settings": {
+            "generator": asdict(s.generator.resolved(s.robot.build())),
+            "lambda_sweep": list(s.lambda_sweep),
+            "robot": s.robot.to_dict(),
+        },
         "plan": asdict(s.plan),
         "samples": len(zmp_ref),
         "patterns": {},
@@ -88,7 +90,7 @@ def reproduce_patterns(
         "figures": [],
     }
     for model in ("table_cart", "general"):
-        gen = s.generator(model)
+        gen = s.generator_of(model)
         t0 = time.perf_counter()
         traj = gen.run(zmp_ref)
         elapsed = time.perf_counter() - t0
@@ -106,7 +108,7 @@ def reproduce_patterns(
             results["figures"].append(str(foot))
         results["figures"].append(str(fig))
     for lam in s.lambda_sweep:
-        traj = s.generator("general", lambda_h=lam).run(zmp_ref)
+        traj = s.generator_of("general", lambda_h=lam).run(zmp_ref)
         results["lambda_sweep"].append({"lambda_h": lam, **_metrics(traj)})
     results["momentum_prediction"] = _predicted_momentum(s, out, results)
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
@@ -114,13 +116,14 @@ def reproduce_patterns(
 
 
 def _predicted_momentum(s: PatternSettings, out: pathlib.Path, results: dict[str, Any]) -> Any:
-    """The legs' HAM predicted along the plan on biped12, iterated with the generator."""
-    from gzmp.models import biped12
+    """The legs' HAM predicted along the plan on the robot, iterated with the generator, at
+    the robot's walking COM height."""
     from gzmp.prediction import plan_with_predicted_momentum
 
-    gen = replace(s, com_height=s.prediction_com_height).generator("general")
+    robot = s.robot.build()
+    gen = s.generator_of("general", com_height=robot.com_height)
     t0 = time.perf_counter()
-    planned = plan_with_predicted_momentum(biped12(), gen, s.plan)
+    planned = plan_with_predicted_momentum(robot, gen, s.plan)
     elapsed = time.perf_counter() - t0
     prediction = planned.prediction
     fig = plotting.plot_predicted_momentum(
@@ -132,7 +135,7 @@ def _predicted_momentum(s: PatternSettings, out: pathlib.Path, results: dict[str
     )
     results["figures"].append(str(fig))
     return {
-        "com_height_m": s.prediction_com_height,
+        "com_height_m": robot.com_height,
         "passes": planned.passes,
         "offset_changes_m": planned.changes,
         "predicted_ham_max": [float(x) for x in np.abs(prediction["ham"]).max(axis=0)],
@@ -166,7 +169,7 @@ ANIMATED = "general_predicted_random"
 def _summary_table(walks: dict[str, Any]) -> str:
     head = (
         "| experiment | ZMP err RMS [mm] | p99 x / y [mm] | max x / y [mm] | support margin min "
-        "[mm] | COM err RMS [mm] | tilt max [°] | peak abs H | fell | real-time × |\n"
+        "[mm] | COM err RMS [mm] | base tilt max [°] | peak abs H | fell | real-time × |\n"
         "|---|---|---|---|---|---|---|---|---|---|\n"
     )
     rows = []
@@ -177,7 +180,7 @@ def _summary_table(walks: dict[str, Any]) -> str:
             f"| {name} | {1e3 * m['zmp_error_rms_m']:.2f} "
             f"| {1e3 * p99[0]:.1f} / {1e3 * p99[1]:.1f} "
             f"| {1e3 * mx[0]:.1f} / {1e3 * mx[1]:.1f} | {1e3 * m['support_margin_min_m']:.1f} "
-            f"| {1e3 * m['com_error_rms_m']:.3f} | {m['pelvis_tilt_max_deg']:.2f} "
+            f"| {1e3 * m['com_error_rms_m']:.3f} | {m['base_tilt_max_deg']:.2f} "
             f"| {m['ham_max']:.3f} | {fell} | {m['real_time_factor']:.1f} |"
         )
     return head + "\n".join(rows) + "\n"
@@ -190,14 +193,16 @@ def reproduce(
     seed: int | None = None,
     progress: bool | None = False,
     animate: bool = True,
+    base: Config | None = None,
 ) -> dict[str, Any]:
     """Everything ``gzmp reproduce`` does: the patterns (Figs. 2–3, unless ``only`` names one
     walk), the robot (Fig. 4) and the walking experiments (Figs. 5–10); writes ``NAME.npz``
     logs, PNG figures, ``results.json`` and ``summary.md`` into ``out``, and with ``animate``
-    an animation ``walk_NAME.gif`` of :data:`ANIMATED` (or of ``only``).
-    ``progress``: progress bars on stderr (None: when stderr is a terminal)."""
-    from gzmp import animation, walking
-    from gzmp.models import biped12
+    an animation ``walk_NAME.gif`` of :data:`ANIMATED` (or of ``only``). ``base``: the
+    configuration the experiments override (default: the packaged defaults — the paper's
+    robot; ``gzmp reproduce --robot FILE`` gives a file's), its robot, plan and generator
+    settings. ``progress``: progress bars on stderr (None: when stderr is a terminal)."""
+    from gzmp import animation, config, walking
 
     if only is not None and only not in walking.EXPERIMENTS:
         from gzmp.errors import InvalidArgumentError
@@ -205,19 +210,29 @@ def reproduce(
         raise InvalidArgumentError(
             f"unknown experiment {only!r}; known: {', '.join(walking.EXPERIMENTS)}"
         )
+    patterns = PatternSettings() if base is None else PatternSettings.of(base)
+    base = base if base is not None else config.from_dict({})
+    robot = base.built_robot()
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if only is None:
-        results = reproduce_patterns(out)
+        results = reproduce_patterns(out, patterns)
     else:
         results = {"gzmp_version": __version__, "figures": []}
+    results["robot"] = {
+        "name": robot.name,
+        "nv": robot.model.nv,
+        "mass_kg": robot.mass,
+        "com_height_m": base.generator.com_height,
+        "description": base.robot.to_dict(),
+        "plan": asdict(base.plan),
+    }
     results["walking"] = {}
     names = [only] if only else list(walking.EXPERIMENTS)
     overrides = {} if seed is None else {"seed": int(seed)}
     for name in names:
-        log, m = walking.run(name, progress=progress, **overrides)
-        exp = walking.EXPERIMENTS[name]
-        plan = exp.plan()
+        log, m = walking.run(name, progress=progress, base=base, **overrides)
+        plan = base.plan
         label = f"{name} ({_FIGURES[name]})" if name in _FIGURES else name
         figs = [
             plotting.plot_walk(log, out / f"walk_{name}.png", f"Closed-loop walk: {label}"),
@@ -228,20 +243,23 @@ def reproduce(
         if name == names[0]:
             figs.append(
                 animation.plot_robot(
-                    biped12(), log["q"][0], out / "fig4_biped12.png",
-                    "Fig. 4: biped12 (12 dof, M = 16.424 kg) in its start pose",
+                    robot, log["q"][0], out / f"fig4_{robot.name}.png",
+                    f"Fig. 4: {robot.name} ({robot.model.nv - 6} dof, M = {robot.mass:.3f} kg) "
+                    f"in its start pose",
                 )
             )  # fmt: skip
         if animate and name == (only or ANIMATED):
             figs.append(
-                animation.write_walk_animation(log, plan, out / f"walk_{name}.gif", label, progress)
+                animation.write_walk_animation(
+                    log, plan, out / f"walk_{name}.gif", label, progress, robot=robot
+                )
             )
         results["figures"].extend(str(f) for f in figs)
         walking.save_log(log, out / f"{name}.npz")
         m["settings"] = log["settings"]
         results["walking"][name] = m
     summary = (
-        f"# gzmp {__version__}: closed-loop walks of biped12 (measured ZMP vs reference)\n\n"
+        f"# gzmp {__version__}: closed-loop walks of {robot.name} (measured ZMP vs reference)\n\n"
         + _summary_table(results["walking"])
     )
     (out / "summary.md").write_text(summary)

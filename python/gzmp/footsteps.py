@@ -39,12 +39,16 @@ Invalid fields and arguments raise :class:`gzmp.errors.InvalidArgumentError` (a
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from gzmp import robots
 from gzmp.errors import InvalidArgumentError
 
 __all__ = [
@@ -138,38 +142,6 @@ def _real(name: str, value: object) -> float:
     return x
 
 
-def _rect(center: FloatArray, yaw: float, length: float, width: float) -> FloatArray:
-    """Counter-clockwise corners ``(4, 2)`` [m] of a sole box centred at ``center``."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    unit = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]], dtype=float)
-    half = unit * [0.5 * length, 0.5 * width]
-    rot = np.array([[c, -s], [s, c]])
-    corners: FloatArray = np.asarray(center, dtype=float) + half @ rot.T
-    return corners
-
-
-def _convex_hull(points: FloatArray) -> FloatArray:
-    """Counter-clockwise convex hull ``(V, 2)`` of ``(M, 2)`` points (monotone chain),
-    without collinear vertices."""
-    pts = sorted({(float(x), float(y)) for x, y in points})
-    if len(pts) < 3:
-        return np.array(pts, dtype=float)
-
-    def chain(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        out: list[tuple[float, float]] = []
-        for p in seq:
-            while len(out) >= 2:
-                (ax, ay), (bx, by) = out[-2], out[-1]
-                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 1e-15:
-                    break
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = chain(pts), chain(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
-
-
 def _min_jerk(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Min-jerk quintic s(tau), 0 -> 1 with zero first and second derivatives at both
     ends; returns s, ds/dtau, d2s/dtau2."""
@@ -193,6 +165,23 @@ MAX_SAMPLES = 50_000_000
 """Most samples a plan is cut into (400 MB per (N, 2) float64 array; about 69 h at 5 ms)."""
 
 
+#: Fields of a plan that depend on the robot; unset (None) they come from it
+#: (:meth:`FootstepPlan.for_robot`), and from the paper's robot without one.
+ROBOT_FIELDS = (
+    "n_steps", "stride", "step_width", "single_support", "double_support", "start_duration",
+    "end_duration", "swing_height", "foot_length", "foot_width",
+)  # fmt: skip
+
+STRIDE_PER_LEG = 0.25
+"""Default stride of a robot without plan defaults, per leg length (hip height, straight)."""
+SWING_HEIGHT_PER_LEG = 0.08
+"""Default swing apex of a robot without plan defaults, per leg length."""
+START_TIME_CONSTANTS = 6.0
+"""Default standing start of a robot without plan defaults, in LIPM time constants
+sqrt(z_c / g) (at least 1 s): a taller robot needs a longer start for its pattern to begin at
+rest (Talos: 1.8 s)."""
+
+
 @dataclass(frozen=True)
 class FootstepPlan:
     """A straight or turning walk; the module docstring gives placement and timing.
@@ -212,22 +201,54 @@ class FootstepPlan:
         swing_height: [m] apex of the swing foot above the ground.
         foot_length: [m] sole box length (along the foot's x).
         foot_width: [m] sole box width.
+
+    The fields of :data:`ROBOT_FIELDS` left unset (None) are the paper's walk for the paper's
+    robot (``gzmp/robots/biped12/robot.toml``); :meth:`for_robot` fills them for another.
     """
 
-    n_steps: int = 9
-    stride: float = 0.15
-    step_width: float = 0.12
-    single_support: float = 0.85
-    double_support: float = 0.15
-    start_duration: float = 1.0
-    end_duration: float = 1.0
+    n_steps: int = None  # type: ignore[assignment]
+    stride: float = None  # type: ignore[assignment]
+    step_width: float = None  # type: ignore[assignment]
+    single_support: float = None  # type: ignore[assignment]
+    double_support: float = None  # type: ignore[assignment]
+    start_duration: float = None  # type: ignore[assignment]
+    end_duration: float = None  # type: ignore[assignment]
     turn: float = 0.0
     first_swing: str = "right"
-    swing_height: float = 0.03
-    foot_length: float = 0.14
-    foot_width: float = 0.08
+    swing_height: float = None  # type: ignore[assignment]
+    foot_length: float = None  # type: ignore[assignment]
+    foot_width: float = None  # type: ignore[assignment]
+
+    @classmethod
+    def for_robot(
+        cls, robot: Any, defaults: Mapping[str, Any] | None = None, **fields: Any
+    ) -> FootstepPlan:
+        """A plan for ``robot`` (a :class:`gzmp.Robot`): ``fields`` given, else ``defaults``
+        (a robot description's ``[plan]`` table), else derived from the robot — sole size,
+        the posture's step width, stride and swing apex from the leg length
+        (:data:`STRIDE_PER_LEG`, :data:`SWING_HEIGHT_PER_LEG`), a start of
+        :data:`START_TIME_CONSTANTS` time constants — else the paper's walk."""
+        length, width = robot.sole_size
+        leg = robot.leg_length
+        derived = {
+            "step_width": robot.step_width,
+            "foot_length": length,
+            "foot_width": width,
+            "stride": round(STRIDE_PER_LEG * leg, 3),
+            "swing_height": round(SWING_HEIGHT_PER_LEG * leg, 3),
+            "start_duration": round(
+                max(1.0, START_TIME_CONSTANTS * math.sqrt(robot.com_height / robot.gravity)), 1
+            ),
+        }
+        values = {**derived, **dict(defaults or {}), **fields}
+        return cls(**values)
 
     def __post_init__(self) -> None:
+        unset = [name for name in ROBOT_FIELDS if getattr(self, name) is None]
+        if unset:
+            paper = _paper_defaults()
+            for name in unset:
+                object.__setattr__(self, name, paper[name])
         n = self.n_steps
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise InvalidArgumentError(f"n_steps must be an integer >= 1, got {n!r}")
@@ -350,23 +371,18 @@ class FootstepPlan:
     def support_polygon(self, t: float) -> FloatArray:
         """``(V, 2)`` [m] counter-clockwise support polygon at time ``t`` [s].
 
-        One sole box in single support, the convex hull of both in double support.
-        Before 0 the initial stance applies, after :attr:`duration` the final stance.
+        One sole box in single support, the convex hull of both in double support (computed
+        by the walk's own polygon code, ``gzmp._gzmp.support_polygon``). Before 0 the initial
+        stance applies, after :attr:`duration` the final stance.
         """
+        from gzmp._gzmp import support_polygon
+
         t = _real("t", t)
         steps = self.footsteps()
         newest, swinging, _ = self._schedule(np.array([t]))
         feet = [int(swinging[0]) - 1] if swinging[0] >= 0 else [int(newest[0]), int(newest[0]) - 1]
-        corners = [
-            _rect(
-                steps.position[k],
-                float(steps.yaw[k]),
-                self.foot_length,
-                self.foot_width,
-            )
-            for k in feet
-        ]
-        return corners[0] if len(corners) == 1 else _convex_hull(np.vstack(corners))
+        soles = np.array([[*steps.position[k], steps.yaw[k]] for k in feet])
+        return np.asarray(support_polygon(soles, (self.foot_length, self.foot_width)))
 
     def support_polygons(self, t: FloatArray, max_vertices: int = 8) -> tuple[FloatArray, IntArray]:
         """The support polygons at many times at once: a table ``(P, max_vertices, 2)`` [m] of
@@ -457,6 +473,14 @@ class FootstepPlan:
                 contact=~moving,
             )
         return FootTrajectories(time=t, left=feet[LEFT], right=feet[RIGHT])
+
+
+@functools.cache
+def _paper_defaults() -> dict[str, Any]:
+    """The paper's walk: the paper's robot's ``[plan]`` defaults and its sole size."""
+    description, _ = robots.packaged(robots.PAPER_ROBOT)
+    length, width = description.sole_size or (None, None)
+    return {**robots.plan_defaults(), "foot_length": length, "foot_width": width}
 
 
 def paper_walk() -> FootstepPlan:

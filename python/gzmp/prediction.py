@@ -2,9 +2,10 @@
 
 The generator's output equation p = C X + d previews a known ZMP offset d. Along a walking plan,
 the angular momentum of the swinging legs is known in advance: with both soles (footsteps and
-swing trajectories), the COM (the pattern's x, y at the constant height) and an upright pelvis
-prescribed, the 18 coordinates of the biped are fixed, so q(t), v(t) and H_known(t) follow from
-kinematics (:func:`gzmp.predict_momentum`, in Rust). The COM pattern depends on d and d on the
+swing trajectories), the COM (the pattern's x, y at the constant height) and an upright base
+prescribed, the 18 coordinates of a legs-only biped are fixed — a bigger robot holds the rest
+at its posture — so q(t), v(t) and H_known(t) follow from kinematics
+(:func:`gzmp.predict_momentum`, in Rust). The COM pattern depends on d and d on the
 COM, so the two are iterated: prediction → pattern with d = S Ḣ_known/(M g) → prediction, until
 d changes by less than a tolerance.
 """
@@ -17,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gzmp._gzmp import Generator, Model, Trajectory, predict_momentum
+from gzmp._gzmp import Generator, Robot, Trajectory, predict_momentum
 from gzmp.footsteps import FootstepPlan
 
 __all__ = ["PredictedPlan", "plan_with_predicted_momentum"]
@@ -43,7 +44,7 @@ class PredictedPlan:
 
 
 def plan_with_predicted_momentum(
-    model: Model,
+    robot: Robot,
     generator: Generator,
     plan: FootstepPlan,
     *,
@@ -53,7 +54,7 @@ def plan_with_predicted_momentum(
     """Iterates prediction and pattern until the offset moves by less than ``tolerance`` [m].
 
     Raises ``NotConvergedError`` (from ``gzmp.errors``) when ``max_passes`` are not enough, and
-    ``InvalidArgumentError`` when the plan cannot be reached by the model's legs.
+    ``InvalidArgumentError`` when the plan cannot be reached by the robot's legs.
     """
     from gzmp.errors import NotConvergedError
 
@@ -72,7 +73,7 @@ def plan_with_predicted_momentum(
     for passes in range(1, max_passes + 1):
         com = np.column_stack([pattern.com, height])
         prediction = predict_momentum(
-            model,
+            robot,
             com,
             feet.left.position,
             feet.left.yaw,

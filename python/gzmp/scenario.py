@@ -1,6 +1,6 @@
 """A user's own walk from a configuration (:mod:`gzmp.config`): ``gzmp plan`` generates its
-pattern, ``gzmp simulate`` walks it in closed loop on biped12. Both write plain files — ``.npz``
-arrays, JSON, PNG, GIF — that load without gzmp.
+pattern, ``gzmp simulate`` walks it in closed loop on its robot (``[robot]``). Both write
+plain files — ``.npz`` arrays, JSON, PNG, GIF — that load without gzmp.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
     """Generates the pattern of ``config``'s plan with its generator; writes ``out`` (``.npz``:
     the trajectory's arrays ``time (N,) [s]``, ``zmp_ref``, ``zmp``, ``com`` … ``(N, 2)``, the
     footsteps ``footstep_position (K, 2) [m]``, ``footstep_yaw``, ``footstep_side``,
-    ``footstep_time``, ``config_json``; with ``[walk] predicted``, the legs' momentum predicted
-    on biped12 is previewed as the known ZMP offset, and ``predicted_ham``,
+    ``footstep_time``, ``config_json``; with ``[walk] predicted``, the momentum predicted on the
+    configuration's robot is previewed as the known ZMP offset, and ``predicted_ham``,
     ``predicted_ham_rate``, ``predicted_zmp_offset`` are saved too) and, with ``plot``,
     ``STEM.png`` (the pattern, as the paper's Figs. 2–3) and ``STEM_footprints.png``. Returns a
     summary (errors in m)."""
@@ -52,10 +52,9 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
     gen = config.generator.build()
     extra: dict[str, Any] = {}
     if config.walk.predicted:  # the pattern `simulate` walks: the legs' momentum previewed
-        from gzmp.models import biped12
         from gzmp.prediction import plan_with_predicted_momentum
 
-        planned = plan_with_predicted_momentum(biped12(), gen, config.plan)
+        planned = plan_with_predicted_momentum(config.built_robot(), gen, config.plan)
         traj = planned.pattern
         extra = {
             f"predicted_{k}": np.asarray(planned.prediction[k])
@@ -105,7 +104,7 @@ def simulate(
     progress: bool | None = False,
     animate: bool = True,
 ) -> dict[str, Any]:
-    """Walks ``config`` in closed loop on biped12 (:func:`gzmp.walking.run_experiment`); writes
+    """Walks ``config`` in closed loop on its robot (:func:`gzmp.walking.run_experiment`); writes
     into folder ``out``: ``NAME.npz`` (the 1 kHz log and ``config_json``), ``metrics.json``,
     ``walk_NAME.png`` (as the paper's Figs. 5, 7, 9), ``footprints_NAME.png`` (Figs. 6, 8, 10)
     and, with ``animate``, ``walk_NAME.gif``. Returns the metrics plus ``files``."""
@@ -113,8 +112,7 @@ def simulate(
 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    exp = config.experiment()
-    log, metrics = walking.run_experiment(exp, progress=progress)
+    log, metrics = walking.run_experiment(config, progress=progress)
     name = config.name
     log_path = out / f"{name}.npz"
     walking.save_log({**log, "settings": {**log["settings"], "config": config.to_dict()}}, log_path)
@@ -128,7 +126,12 @@ def simulate(
     if animate:
         files.append(
             animation.write_walk_animation(
-                log, config.plan, out / f"walk_{name}.gif", name, progress
+                log,
+                config.plan,
+                out / f"walk_{name}.gif",
+                name,
+                progress,
+                robot=config.built_robot(),
             )
         )
     metrics["config"] = {**config.to_dict(), "source": config.source}

@@ -4,6 +4,13 @@
 //!   recursion (Katayama / Kajita, paper eq. 7), the augmented incremental system (eq. 4).
 //! * [`pattern`]: the table-cart model (eq. 3), the general model with horizontal angular
 //!   momentum (eq. 11), and [`pattern::Generator`] (batch `run` and online `step`, eq. 6).
+//! * [`dynamics`]: rigid-body dynamics of floating-base trees (URDF, RNEA, ABA, CRBA,
+//!   centroidal momentum), Pinocchio's conventions.
+//! * [`robot`]: the robot as data — a model plus its soles, base, posture and locked joints.
+//! * [`control`]: whole-body stance kinematics, the momentum predicted along a plan, the pattern
+//!   controller.
+//! * [`sim`]: the rapier-based simulator.
+//! * [`walk`]: the closed loop generator → controller → simulator.
 //! * `py` (feature `python`): the PyO3 glue behind `gzmp._gzmp`; no math lives there.
 
 pub mod control;
@@ -11,10 +18,13 @@ pub mod dynamics;
 pub mod error;
 pub mod lqr;
 pub mod pattern;
+pub mod robot;
 pub mod sim;
+pub mod walk;
 
 #[cfg(feature = "python")]
 mod py;
 
 pub use error::{Error, Result};
 pub use pattern::{Generator, GeneratorConfig, ModelKind, PatternSample, PreviewGains, Trajectory};
+pub use robot::{Robot, RobotDescription};

@@ -1,7 +1,6 @@
-"""Robot models shipped with gzmp (URDF files).
-
-``biped12`` is the 12-dof legs-only biped of Park & Youm's Fig. 4 (total mass 16.424 kg); its
-links, joints and the derivation of its parameters are tabulated in ``docs/biped12.md``.
+"""The packaged biped's model, by its former name: ``gzmp.models.biped12()`` is
+``gzmp.robots.biped12().model`` without the sole-centre frames — the URDF as loaded — and
+``biped12_path()`` its file. Robots live in :mod:`gzmp.robots`.
 
 >>> from gzmp.models import biped12_path
 >>> biped12_path().name
@@ -11,22 +10,19 @@ links, joints and the derivation of its parameters are tabulated in ``docs/biped
 from __future__ import annotations
 
 import pathlib
-from importlib import resources
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from gzmp import Model
 
-__all__ = ["BIPED12_MASS", "biped12", "biped12_path"]
-
-BIPED12_MASS = 16.424
-"""Total mass of ``biped12`` [kg], the paper's M."""
+__all__ = ["biped12", "biped12_path"]
 
 
 def biped12_path() -> pathlib.Path:
     """Path of the bundled ``biped12.urdf`` (a real file on disk, also inside a wheel)."""
-    path = resources.files(__name__).joinpath("biped12.urdf")
-    return pathlib.Path(str(path))
+    from gzmp import robots
+
+    return robots.packaged(robots.PAPER_ROBOT)[0].urdf_path()
 
 
 def biped12(floating_base: bool = True) -> Model:

@@ -1,20 +1,21 @@
 //! Whole-body machinery around the pattern.
 //!
-//! * [`prediction`]: the legs' angular momentum predicted from the plan (kinematics along the
-//!   planned feet, COM and upright pelvis), the known term of the exact ZMP equation.
-//! * [`controller`]: the pattern controller, task-space inverse dynamics with contact.
-//! * [`support`]: the planned support polygon and a point's distance to its edge.
-//! * [`walk`]: the closed loop generator → controller → simulator, with its log.
+//! * [`stance`]: whole-body stance kinematics — soles, COM and base orientation as tasks, the
+//!   rest of the robot held at its posture.
+//! * [`prediction`]: the momentum predicted from the plan (stance kinematics along the planned
+//!   feet and COM), the known term of the exact ZMP equation.
+//! * [`controller`]: the pattern controller, task-space inverse dynamics with contact, built
+//!   from [`kkt`] (the constrained least-squares solve) and [`wrench`] (the ground reaction and
+//!   its split over the feet).
 
 pub mod controller;
+pub mod kkt;
 pub mod prediction;
-pub mod support;
-pub mod walk;
+pub mod stance;
+pub mod wrench;
 
 pub use controller::{
     ControlOutput, Controller, ControllerSettings, FootTarget, Targets, TaskGains,
 };
-pub use prediction::{predict_momentum, solve_stance, MomentumPrediction, PlanPose, StanceTasks};
-pub use walk::{
-    initial_configuration, walk, FootPlan, WalkLog, WalkOptions, WalkPlan, ZmpFeedback,
-};
+pub use prediction::{predict_momentum, MomentumPrediction};
+pub use stance::{PlanPose, StanceSolver, StanceTasks};

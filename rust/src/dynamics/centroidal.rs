@@ -2,7 +2,7 @@
 //! axes (Pinocchio's `hg`), the centroidal momentum matrix A_g (h = A_g v) and Ȧ_g v.
 
 use super::data::Data;
-use super::kinematics::{accelerations, placements, velocities};
+use super::kinematics::{bias_accelerations, placements, velocities};
 use super::model::Model;
 use super::spatial::{Force, OriginInertia, V3};
 
@@ -43,8 +43,7 @@ pub fn centroidal_momentum(model: &Model, data: &Data) -> (Force, V3) {
 /// The time derivative of h for the velocity v and zero acceleration: Ȧ_g v. Uses
 /// `accelerations` with a = 0 (no gravity), so it overwrites the kinematic fields of `data`.
 pub fn centroidal_map_dot_v(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Force {
-    let zero = vec![0.0; model.nv];
-    accelerations(model, data, q, v, &zero);
+    bias_accelerations(model, data, q, v);
     let com = center_of_mass(model, data);
     let mut rate = Force::zero();
     for (i, b) in model.bodies.iter().enumerate() {

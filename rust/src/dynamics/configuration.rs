@@ -8,7 +8,7 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 
 use super::model::{JointKind, Model};
-use super::spatial::{skew, M3, V3};
+use super::spatial::{exp3, skew, M3, V3};
 use crate::error::Result;
 use crate::invalid;
 
@@ -127,11 +127,6 @@ pub fn random_configuration(model: &Model, rng: &mut SplitMix64) -> Vec<f64> {
         }
     }
     q
-}
-
-/// exp3: rotation of the rotation vector `w`.
-fn exp3(w: &V3) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_scaled_axis(*w)
 }
 
 /// The left Jacobian V(ω) of SE(3): exp6([v; ω]) = (exp3(ω), V(ω) v).

@@ -185,9 +185,22 @@ pub fn velocities(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
 
 /// Placements, velocities and accelerations (gravity excluded): fills `a` too.
 pub fn accelerations(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) {
+    accelerations_with(model, data, q, v, Some(a));
+}
+
+/// [`accelerations`] at zero joint acceleration: the velocity-product accelerations (J̇ v
+/// terms), without a slice of zeros.
+pub fn bias_accelerations(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    accelerations_with(model, data, q, v, None);
+}
+
+fn accelerations_with(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: Option<&[f64]>) {
     velocities(model, data, q, v);
     for (i, b) in model.bodies.iter().enumerate() {
-        let aj = joint_motion(&b.kind, &a[b.idx_v..]);
+        let aj = match a {
+            Some(a) => joint_motion(&b.kind, &a[b.idx_v..]),
+            None => Motion::zero(),
+        };
         let parent = match b.parent {
             Some(p) => data.li_m_i[i].inv_act_motion(&data.a[p]),
             None => Motion::zero(),

@@ -5,9 +5,19 @@ use super::kinematics::{joint_motion, local_placement};
 use super::model::Model;
 use super::spatial::{Force, Motion};
 
+/// Whether inverse dynamics includes the gravity term g(q).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gravity {
+    /// τ = M a + C v + g − Σ Jᵀ f_ext.
+    Included,
+    /// τ = M a + C v − Σ Jᵀ f_ext.
+    Excluded,
+}
+
 /// Fills `data.out` with τ (nv) for configuration `q`, velocity `v`, acceleration `a` and
 /// optional external wrenches `f_ext` per body ([force; torque] in the body frame).
-/// With `gravity = false` the gravity term is left out. Leaves `li_m_i`, `v`, `a`, `f` valid.
+/// With [`Gravity::Excluded`] the gravity term is left out. Leaves `li_m_i`, `v`, `a`, `f`
+/// valid.
 pub fn rnea(
     model: &Model,
     data: &mut Data,
@@ -15,9 +25,9 @@ pub fn rnea(
     v: &[f64],
     a: &[f64],
     f_ext: Option<&[Force]>,
-    gravity: bool,
+    gravity: Gravity,
 ) {
-    let g = if gravity {
+    let g = if gravity == Gravity::Included {
         model.gravity
     } else {
         Default::default()

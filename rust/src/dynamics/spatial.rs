@@ -15,6 +15,31 @@ pub fn skew(v: &V3) -> M3 {
     M3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
+/// exp of SO(3): the rotation of the rotation vector `w` [rad] (axis · angle).
+#[inline]
+pub fn exp3(w: &V3) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_scaled_axis(*w)
+}
+
+/// log of SO(3): the rotation vector of `r`. θ = atan2(|w|, (tr R − 1)/2) with
+/// w = vee(R − Rᵀ)/2 = sin θ · axis, robust near the identity (where acos is not); exact up to
+/// θ → π, where the axis is ill-defined (the errors met in control are far from it).
+pub fn log3(r: &M3) -> V3 {
+    let w = V3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
+    let s = w.norm();
+    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let theta = s.atan2(c);
+    if s < 1e-12 {
+        w * (1.0 + theta * theta / 6.0)
+    } else {
+        w * (theta / s)
+    }
+}
+
 /// A rigid placement: rotation and translation of a child frame in its parent frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Se3 {

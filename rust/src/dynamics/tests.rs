@@ -5,7 +5,7 @@ use super::centroidal::{centroidal_map, centroidal_map_dot_v, momentum_at};
 use super::configuration::{difference, integrate, random_configuration, SplitMix64};
 use super::crba::crba;
 use super::kinematics::{frame_jacobian, frame_placement, placements, Reference};
-use super::rnea::rnea;
+use super::rnea::{rnea, Gravity};
 use super::urdf::{model_from_urdf_str, UrdfOptions};
 use super::{Data, Model};
 
@@ -82,7 +82,7 @@ fn aba_inverts_rnea_and_crba_matches_rnea() {
             let q = random_configuration(&m, &mut rng);
             let v = random_vector(&mut rng, m.nv);
             let a = random_vector(&mut rng, m.nv);
-            rnea(&m, &mut d, &q, &v, &a, None, true);
+            rnea(&m, &mut d, &q, &v, &a, None, Gravity::Included);
             let tau = d.out.clone();
             aba(&m, &mut d, &q, &v, &tau, None).unwrap();
             assert!(
@@ -94,12 +94,12 @@ fn aba_inverts_rnea_and_crba_matches_rnea() {
             let mut mass = vec![0.0; m.nv * m.nv];
             crba(&m, &mut d, &q, &mut mass);
             let zero = vec![0.0; m.nv];
-            rnea(&m, &mut d, &q, &zero, &zero, None, true);
+            rnea(&m, &mut d, &q, &zero, &zero, None, Gravity::Included);
             let g = d.out.clone();
             for i in 0..m.nv {
                 let mut e = zero.clone();
                 e[i] = 1.0;
-                rnea(&m, &mut d, &q, &zero, &e, None, true);
+                rnea(&m, &mut d, &q, &zero, &e, None, Gravity::Included);
                 for r in 0..m.nv {
                     let col = d.out[r] - g[r];
                     assert!((mass[r * m.nv + i] - col).abs() < 1e-10, "M[{r},{i}]");

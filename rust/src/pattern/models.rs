@@ -90,10 +90,24 @@ pub fn general(
     set_block(&mut b, 4, 1, dt);
     set_block(&mut c, 0, 0, 1.0);
     set_block(&mut c, 0, 3, -z_c / g);
-    // S Ḣ / (M g): p_x −= Ḣ_y/(M g), p_y += Ḣ_x/(M g).
-    c[(0, 9)] = -1.0 / (mass * g);
-    c[(1, 8)] = 1.0 / (mass * g);
+    // S Ḣ / (M g): the columns of Ḣ_x and Ḣ_y are the shifts of unit rates.
+    for (axis, column) in [(0, 8), (1, 9)] {
+        let mut unit = [0.0; 2];
+        unit[axis] = 1.0;
+        let shift = ham_rate_zmp_shift(unit, mass, g);
+        c[(0, column)] = shift[0];
+        c[(1, column)] = shift[1];
+    }
     (a, b, c)
+}
+
+/// The ZMP shift S Ḣ / (M g) of a horizontal angular-momentum rate Ḣ = (Ḣ_x, Ḣ_y) [N·m] for a
+/// robot of `mass` [kg] under gravity `g` [m/s²]: (−Ḣ_y, Ḣ_x) / (M g) [m] (paper eq. 9,
+/// S = [[0, −1], [1, 0]]). The general model's output row and the momentum prediction's ZMP
+/// offset both use it.
+#[inline]
+pub fn ham_rate_zmp_shift(ham_rate: [f64; 2], mass: f64, g: f64) -> [f64; 2] {
+    [-ham_rate[1] / (mass * g), ham_rate[0] / (mass * g)]
 }
 
 /// Names of the table-cart state components, in order.

@@ -6,6 +6,7 @@ mod errors;
 mod generator;
 mod model;
 mod prediction;
+mod robot;
 mod simulator;
 mod trajectory;
 mod walk;
@@ -22,10 +23,12 @@ fn _gzmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<trajectory::PyTrajectory>()?;
     m.add_class::<trajectory::PyPatternSample>()?;
     m.add_class::<model::PyModel>()?;
+    m.add_class::<robot::PyRobot>()?;
     m.add_class::<simulator::PySimulator>()?;
     m.add_function(wrap_pyfunction!(prediction::py_predict_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_walk, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_controller_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::py_support_polygon, m)?)?;
     m.add_function(wrap_pyfunction!(errors::py_panic_for_tests, m)?)?;
     Ok(())
 }

@@ -21,7 +21,7 @@ use crate::dynamics::kinematics::{
     accelerations, chain_placements, frame_classical_acceleration, frame_jacobian, frame_placement,
     frame_velocity, placements, velocities, Reference,
 };
-use crate::dynamics::rnea::rnea;
+use crate::dynamics::rnea::{rnea, Gravity};
 use crate::dynamics::spatial::{Force, V3};
 use crate::dynamics::{
     model_from_urdf_file, model_from_urdf_str, Data, JointKind, Model, UrdfOptions,
@@ -100,7 +100,8 @@ impl PyModel {
         &self.model
     }
 
-    fn wrap(model: Model) -> Self {
+    /// Wraps a model (e.g. a robot's reduced model) for Python.
+    pub fn wrap(model: Model) -> Self {
         Self {
             model: Arc::new(model),
             pool: Mutex::new(Vec::new()),
@@ -614,7 +615,7 @@ impl PyModel {
             move |model, d, x, o| {
                 let q = checked_configuration(model, x[0], "q")?;
                 let ext = has_ext.then(|| forces(x[3]));
-                rnea(model, d, &q, x[1], x[2], ext.as_deref(), true);
+                rnea(model, d, &q, x[1], x[2], ext.as_deref(), Gravity::Included);
                 o.copy_from_slice(&d.out);
                 Ok(())
             },
@@ -697,7 +698,7 @@ impl PyModel {
             move |model, d, x, o| {
                 let q = checked_configuration(model, x[0], "q")?;
                 let zero = vec![0.0; model.nv];
-                rnea(model, d, &q, x[1], &zero, None, true);
+                rnea(model, d, &q, x[1], &zero, None, Gravity::Included);
                 o.copy_from_slice(&d.out);
                 Ok(())
             },
@@ -716,7 +717,7 @@ impl PyModel {
         self.run(py, &[("q", &q)], &[self.model.nv], out, |model, d, x, o| {
             let q = checked_configuration(model, x[0], "q")?;
             let zero = vec![0.0; model.nv];
-            rnea(model, d, &q, &zero, &zero, None, true);
+            rnea(model, d, &q, &zero, &zero, None, Gravity::Included);
             o.copy_from_slice(&d.out);
             Ok(())
         })

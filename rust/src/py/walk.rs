@@ -6,14 +6,14 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::arrays::{shape_str, to_array, to_rows, to_table};
-use super::errors::{guarded_detached, invalid};
+use super::errors::{guarded, guarded_detached, invalid};
 use super::generator::{array, PyGenerator};
-use super::model::PyModel;
+use super::robot::PyRobot;
 use super::simulator::PySimulator;
-use crate::control::{
-    walk, Controller, ControllerSettings, FootPlan, TaskGains, WalkOptions, WalkPlan, ZmpFeedback,
-};
+use crate::control::{Controller, ControllerSettings, TaskGains};
 use crate::pattern::Generator;
+use crate::walk::support::MAX_VERTICES;
+use crate::walk::{walk, FootPlan, Polygon, WalkOptions, WalkPlan, ZmpFeedback};
 
 /// A foot plan from an object with the attributes of `gzmp.footsteps.FootTrajectory`.
 fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<FootPlan> {
@@ -104,36 +104,18 @@ pub fn controller_settings(
         let key: String = key
             .extract()
             .map_err(|_| invalid(py, "controller keys must be strings".into()))?;
-        let number = |v: &Bound<'_, PyAny>| -> PyResult<f64> {
-            v.extract::<f64>()
-                .map_err(|_| invalid(py, format!("controller[{key:?}] must be a number")))
-        };
-        match key.as_str() {
-            "left_foot" => s.left_foot = value.extract()?,
-            "right_foot" => s.right_foot = value.extract()?,
-            "com" => s.com = gains_from(py, &key, &value)?,
-            "ham" => s.ham = gains_from(py, &key, &value)?,
-            "swing" => s.swing = gains_from(py, &key, &value)?,
-            "pelvis" => s.pelvis = gains_from(py, &key, &value)?,
-            "posture" => s.posture = gains_from(py, &key, &value)?,
-            "com_weight" => s.com_weight = number(&value)?,
-            "ham_weight" => s.ham_weight = number(&value)?,
-            "swing_weight" => s.swing_weight = number(&value)?,
-            "pelvis_weight" => s.pelvis_weight = number(&value)?,
-            "posture_weight" => s.posture_weight = number(&value)?,
-            "contact_damping" => s.contact_damping = number(&value)?,
-            "regularization" => s.regularization = number(&value)?,
-            other => {
-                return Err(invalid(
-                    py,
-                    format!(
-                        "unknown controller setting {other:?}; known: left_foot, right_foot, com, \
-                         ham, swing, pelvis, posture (each (kp, kv, ki)), com_weight, ham_weight, \
-                         swing_weight, pelvis_weight, posture_weight, contact_damping, \
-                         regularization"
-                    ),
-                ))
-            }
+        if s.is_gains(&key) {
+            let gains = gains_from(py, &key, &value)?;
+            guarded(py, || s.set_gains(&key, gains))?;
+        } else {
+            let number = value.extract::<f64>().ok();
+            guarded(py, || match number {
+                Some(x) => s.set_number(&key, x),
+                // Name the key first if it is unknown, its type otherwise.
+                None => s
+                    .set_number(&key, 0.0)
+                    .and(Err(crate::invalid!("controller[{key:?}] must be a number"))),
+            })?;
         }
     }
     Ok(s)
@@ -144,39 +126,59 @@ pub fn controller_settings(
 pub fn py_controller_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let s = ControllerSettings::default();
     let d = PyDict::new(py);
-    d.set_item("left_foot", &s.left_foot)?;
-    d.set_item("right_foot", &s.right_foot)?;
-    for (name, g) in [
-        ("com", s.com),
-        ("ham", s.ham),
-        ("swing", s.swing),
-        ("pelvis", s.pelvis),
-        ("posture", s.posture),
-    ] {
+    for (name, g) in s.gains() {
         d.set_item(name, (g.kp, g.kv, g.ki))?;
     }
-    d.set_item("com_weight", s.com_weight)?;
-    d.set_item("ham_weight", s.ham_weight)?;
-    d.set_item("swing_weight", s.swing_weight)?;
-    d.set_item("pelvis_weight", s.pelvis_weight)?;
-    d.set_item("posture_weight", s.posture_weight)?;
-    d.set_item("contact_damping", s.contact_damping)?;
+    for (name, w) in s.weights() {
+        d.set_item(name, w)?;
+    }
     d.set_item("regularization", s.regularization)?;
     Ok(d)
 }
 
+/// The support polygon of sole boxes: `soles` (K, 3) [x, y, yaw] (K ≤ 2), `sole_size`
+/// (length, width) [m]; returns the convex hull (V, 2) [m], counter-clockwise.
+#[pyfunction(name = "support_polygon")]
+pub fn py_support_polygon<'py>(
+    py: Python<'py>,
+    soles: &Bound<'py, PyAny>,
+    sole_size: (f64, f64),
+) -> PyResult<Bound<'py, PyAny>> {
+    let rows = to_rows::<3>(py, soles, "soles", None)?;
+    if rows.len() > MAX_VERTICES / 4 {
+        return Err(invalid(
+            py,
+            format!(
+                "soles must have at most {} rows, got {}",
+                MAX_VERTICES / 4,
+                rows.len()
+            ),
+        ));
+    }
+    let (l, w) = sole_size;
+    if !(l.is_finite() && l > 0.0 && w.is_finite() && w > 0.0) {
+        return Err(invalid(
+            py,
+            format!("sole_size must be a positive (length, width) [m], got {sole_size:?}"),
+        ));
+    }
+    let soles: Vec<([f64; 2], f64)> = rows.iter().map(|r| ([r[0], r[1]], r[2])).collect();
+    let polygon = Polygon::of_soles(&soles, [l, w]);
+    let flat: Vec<f64> = polygon.vertices().iter().flatten().copied().collect();
+    array(py, &flat, &[polygon.vertices().len(), 2])
+}
+
 /// Walks the plan in closed loop; see `gzmp._gzmp.pyi` for the arguments and the log.
 #[pyfunction(name = "walk")]
-#[pyo3(signature = (model, generator, simulator, zmp_ref, left, right, com_height, *,
+#[pyo3(signature = (robot, generator, simulator, zmp_ref, left, right, com_height, *,
                     zmp_offset = None, ham_known = None, ham_known_rate = None,
                     feedback = "off", cutoff = 20.0, single_support_only = true,
                     controller = None, fall_height_ratio = 0.7, fall_tilt = 0.7,
-                    initial_penetration = 1e-4, support_limit = None, sole_size = (0.14, 0.08),
-                    progress = None))]
+                    initial_penetration = 1e-4, support_limit = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn py_walk<'py>(
     py: Python<'py>,
-    model: &PyModel,
+    robot: &PyRobot,
     generator: &PyGenerator,
     simulator: &PySimulator,
     zmp_ref: &Bound<'py, PyAny>,
@@ -194,7 +196,6 @@ pub fn py_walk<'py>(
     fall_tilt: f64,
     initial_penetration: f64,
     support_limit: Option<f64>,
-    sole_size: (f64, f64),
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let zmp_ref = to_rows::<2>(py, zmp_ref, "zmp_ref", None)?;
@@ -214,68 +215,27 @@ pub fn py_walk<'py>(
         com_height,
         zmp_ref,
     };
-    let feedback = match feedback {
-        "off" => ZmpFeedback::Off,
-        "raw" => ZmpFeedback::Raw,
-        "filtered" => ZmpFeedback::Filtered {
-            cutoff,
-            single_support_only,
-        },
-        other => {
-            return Err(invalid(
-                py,
-                format!("feedback must be 'off', 'raw' or 'filtered', got {other:?}"),
-            ))
-        }
-    };
-    for (name, x) in [
-        ("fall_height_ratio", fall_height_ratio),
-        ("fall_tilt", fall_tilt),
-        ("initial_penetration", initial_penetration),
-    ] {
-        if !x.is_finite() || x < 0.0 {
-            return Err(invalid(
-                py,
-                format!("{name} must be finite and ≥ 0, got {x}"),
-            ));
-        }
-    }
-    if let Some(limit) = support_limit {
-        if !(limit.is_finite() && limit > 0.0) {
-            return Err(invalid(
-                py,
-                format!("support_limit must be a positive time [s] or None, got {limit}"),
-            ));
-        }
-    }
-    if !(sole_size.0.is_finite()
-        && sole_size.0 > 0.0
-        && sole_size.1.is_finite()
-        && sole_size.1 > 0.0)
-    {
-        return Err(invalid(
-            py,
-            format!("sole_size must be a positive (length, width) [m], got {sole_size:?}"),
-        ));
-    }
     let options = WalkOptions {
-        feedback,
+        feedback: guarded(py, || {
+            ZmpFeedback::parse(feedback, cutoff, single_support_only)
+        })?,
         fall_height_ratio,
         fall_tilt,
         initial_penetration,
         support_limit,
-        sole_size: [sole_size.0, sole_size.1],
     };
+    guarded(py, || options.validate())?;
     let mut sim = simulator.lock(py);
     let settings = controller_settings(py, controller, sim.settings().dt)?;
     let gains = generator.shared_gains();
-    let m = model.inner().clone();
+    let robot = robot.shared();
     let mut callback_error: Option<PyErr> = None;
     let log = {
         let sim = &mut *sim;
         let callback_error = &mut callback_error;
+        let robot = robot.clone();
         guarded_detached(py, move || {
-            let mut controller = Controller::new(&m, settings)?;
+            let mut controller = Controller::new(&robot, settings)?;
             let mut gen = Generator::from_gains(gains);
             let mut report = |done: usize, total: usize| -> bool {
                 let Some(cb) = &progress else { return true };
@@ -287,14 +247,22 @@ pub fn py_walk<'py>(
                     }
                 })
             };
-            walk(&mut gen, &mut controller, sim, &plan, &options, &mut report)
+            walk(
+                &robot,
+                &mut gen,
+                &mut controller,
+                sim,
+                &plan,
+                &options,
+                &mut report,
+            )
         })?
     };
     drop(sim);
     if let Some(e) = callback_error {
         return Err(e);
     }
-    let (nq, nv, n) = (model.inner().nq, model.inner().nv, log.len);
+    let (nq, nv, n) = (robot.model.nq, robot.model.nv, log.len);
     let d = PyDict::new(py);
     d.set_item("dt", log.dt)?;
     d.set_item("t", array(py, &log.t, &[n])?)?;
@@ -320,6 +288,15 @@ pub fn py_walk<'py>(
         "contact",
         numpy::PyArray1::from_slice(py, &log.contact).reshape([n, 2])?,
     )?;
+    d.set_item(
+        "support_polygon",
+        array(py, &log.support_polygon, &[n, MAX_VERTICES, 2])?,
+    )?;
+    d.set_item(
+        "support_polygon_distance",
+        array(py, &log.support_distance, &[n])?,
+    )?;
+    d.set_item("tilt", array(py, &log.tilt, &[n])?)?;
     d.set_item("max_base_residual", log.max_base_residual)?;
     d.set_item("fell_at", log.fell_at)?;
     d.set_item("stop_reason", log.stop_reason)?;

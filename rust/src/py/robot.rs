@@ -1,0 +1,237 @@
+//! `gzmp.Robot`: a model plus what a walk needs (soles, base, posture, locked joints).
+
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::arrays::{to_array, to_vector};
+use super::errors::{guarded, invalid};
+use super::generator::array;
+use super::model::PyModel;
+use crate::dynamics::spatial::V3;
+use crate::robot::{Robot, RobotDescription};
+
+/// A robot ready to walk: its model (reduced by the locked joints, with a frame at each sole
+/// centre) and its soles, base, posture and stance geometry.
+#[pyclass(module = "gzmp._gzmp", name = "Robot", frozen)]
+pub struct PyRobot {
+    robot: Arc<Robot>,
+    model: Py<PyModel>,
+}
+
+impl PyRobot {
+    /// The Rust robot.
+    pub fn inner(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// A shared handle on it.
+    pub fn shared(&self) -> Arc<Robot> {
+        self.robot.clone()
+    }
+}
+
+/// `sole_offset`: None, one (3,) offset for both soles, or (2, 3) for (left, right).
+fn sole_offsets(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<[V3; 2]> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok([V3::zeros(); 2]);
+    };
+    let a = to_array(py, obj, "sole_offset")?;
+    match a.shape.as_slice() {
+        [3] => Ok([V3::from_column_slice(&a.data); 2]),
+        [2, 3] => Ok([
+            V3::from_column_slice(&a.data[..3]),
+            V3::from_column_slice(&a.data[3..]),
+        ]),
+        _ => Err(invalid(
+            py,
+            format!(
+                "sole_offset must be a (3,) offset [m] for both soles or (2, 3) for (left, \
+                 right), got shape {:?}",
+                a.shape
+            ),
+        )),
+    }
+}
+
+#[pymethods]
+impl PyRobot {
+    /// Resolves the names on `model` (a floating-base gzmp.Model); see `gzmp._gzmp.pyi`.
+    #[new]
+    #[pyo3(signature = (model, *, left_foot, right_foot, sole_size, sole_offset = None,
+                        base = None, posture = None, locked_joints = None, com_height = None,
+                        name = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        model: &PyModel,
+        left_foot: String,
+        right_foot: String,
+        sole_size: &Bound<'_, PyAny>,
+        sole_offset: Option<&Bound<'_, PyAny>>,
+        base: Option<String>,
+        posture: Option<&Bound<'_, PyDict>>,
+        locked_joints: Option<Vec<String>>,
+        com_height: Option<f64>,
+        name: Option<String>,
+    ) -> PyResult<Self> {
+        let size = to_vector(py, sole_size, "sole_size", 2)?;
+        let mut joints = Vec::new();
+        if let Some(p) = posture {
+            for (k, v) in p.iter() {
+                let k: String = k
+                    .extract()
+                    .map_err(|_| invalid(py, "posture keys must be joint names".into()))?;
+                let v: f64 = v.extract().map_err(|_| {
+                    invalid(py, format!("posture[{k:?}] must be a number [rad or m]"))
+                })?;
+                joints.push((k, v));
+            }
+        }
+        let description = RobotDescription {
+            name,
+            left_foot,
+            right_foot,
+            sole_offset: sole_offsets(py, sole_offset)?,
+            sole_size: [size[0], size[1]],
+            base,
+            posture: joints,
+            locked_joints: locked_joints.unwrap_or_default(),
+            com_height,
+        };
+        let robot = guarded(py, || Robot::new(model.inner(), &description))?;
+        let model = Py::new(py, PyModel::wrap(robot.model.clone()))?;
+        Ok(Self {
+            robot: Arc::new(robot),
+            model,
+        })
+    }
+
+    /// Label.
+    #[getter]
+    fn name(&self) -> String {
+        self.robot.name.clone()
+    }
+
+    /// The model walked: reduced by the locked joints, with the sole-centre frames.
+    #[getter]
+    fn model(&self, py: Python<'_>) -> Py<PyModel> {
+        self.model.clone_ref(py)
+    }
+
+    /// Total mass [kg].
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.robot.mass()
+    }
+
+    /// Gravity's magnitude [m/s²].
+    #[getter]
+    fn gravity(&self) -> f64 {
+        self.robot.gravity()
+    }
+
+    /// Names of the left and right sole-centre frames (in `model`).
+    #[getter]
+    fn sole_frames(&self) -> (String, String) {
+        let f = |i: usize| {
+            self.robot.model.frames[self.robot.soles[i].frame]
+                .name
+                .clone()
+        };
+        (f(0), f(1))
+    }
+
+    /// The links (or frames) the description named as feet, (left, right).
+    #[getter]
+    fn feet(&self) -> (String, String) {
+        (
+            self.robot.soles[0].link.clone(),
+            self.robot.soles[1].link.clone(),
+        )
+    }
+
+    /// The links of the bodies the feet move with (their URDF collision shapes are the feet's),
+    /// (left, right).
+    #[getter]
+    fn foot_links(&self) -> (String, String) {
+        let m = &self.robot.model;
+        let l = |i: usize| m.bodies[self.robot.soles[i].body].link_name.clone();
+        (l(0), l(1))
+    }
+
+    /// Sole box (length, width) [m].
+    #[getter]
+    fn sole_size(&self) -> (f64, f64) {
+        let s = self.robot.soles[0].size;
+        (s[0], s[1])
+    }
+
+    /// The base frame's name.
+    #[getter]
+    fn base(&self) -> String {
+        self.robot.model.frames[self.robot.base].name.clone()
+    }
+
+    /// The link of the base frame's body (pushes and the disturbance act on it).
+    #[getter]
+    fn base_link(&self) -> String {
+        self.robot.model.bodies[self.robot.base_body]
+            .link_name
+            .clone()
+    }
+
+    /// Nominal configuration (nq): base at the origin, upright; joints at the posture.
+    #[getter]
+    fn posture<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        array(py, &self.robot.posture, &[self.robot.model.nq])
+    }
+
+    /// The locked joints and their values, {name: value}.
+    #[getter]
+    fn locked_joints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.robot.locked {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// COM height above the soles for walking [m] (given, or that of the nominal stance).
+    #[getter]
+    fn com_height(&self) -> f64 {
+        self.robot.com_height
+    }
+
+    /// COM height above the soles at the nominal posture [m].
+    #[getter]
+    fn nominal_com_height(&self) -> f64 {
+        self.robot.nominal_com_height
+    }
+
+    /// Lateral distance between the sole centres at the nominal posture [m].
+    #[getter]
+    fn step_width(&self) -> f64 {
+        self.robot.step_width
+    }
+
+    /// Height of the hip above the sole with straight legs [m].
+    #[getter]
+    fn leg_length(&self) -> f64 {
+        self.robot.leg_length
+    }
+
+    fn __repr__(&self) -> String {
+        let r = &self.robot;
+        format!(
+            "Robot({:?}, nv={}, mass={:.3} kg, soles={:?}, base={:?}, com_height={:.3} m)",
+            r.name,
+            r.model.nv,
+            r.mass(),
+            self.sole_frames(),
+            self.base(),
+            r.com_height
+        )
+    }
+}

@@ -1,0 +1,512 @@
+//! The robot as data: a kinematic tree ([`Model`]) plus what a walk needs to know about it —
+//! the two sole frames and their size, the base link, a nominal posture and the joints held
+//! fixed. Nothing else in gzmp knows a robot's link names, sizes or masses.
+//!
+//! A [`RobotDescription`] names things (links, joints); [`Robot::new`] resolves the names on a
+//! model, checks them, adds a frame at each sole centre when an offset is given, locks the
+//! joints listed in `locked_joints` (a reduced model, as Pinocchio's `buildReducedModel`) and
+//! derives the walking geometry of the nominal stance: COM height above the soles, lateral
+//! distance between the soles, leg length.
+
+use crate::dynamics::centroidal::center_of_mass;
+use crate::dynamics::configuration::neutral;
+use crate::dynamics::kinematics::{frame_placement, placements};
+use crate::dynamics::spatial::{Se3, V3};
+use crate::dynamics::{Data, Frame, JointKind, Model};
+use crate::error::{Error, Result};
+use crate::invalid;
+
+/// Largest tilt [rad] of a sole frame's z axis from the base's z axis at the nominal posture:
+/// a sole frame must point up when its foot is flat.
+pub const MAX_SOLE_TILT: f64 = 0.087; // 5°
+
+/// What a walk needs beyond the URDF, by name.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RobotDescription {
+    /// A label (default: the model's name).
+    pub name: Option<String>,
+    /// Link or frame of the left sole.
+    pub left_foot: String,
+    /// Link or frame of the right sole.
+    pub right_foot: String,
+    /// Sole centre in the left and right foot frames [m].
+    pub sole_offset: [V3; 2],
+    /// Sole box (length along the foot's x, width along its y) [m].
+    pub sole_size: [f64; 2],
+    /// The floating-base link (orientation task, pushes); `None`: the model's root link.
+    pub base: Option<String>,
+    /// Nominal joint values [rad or m] by joint name; joints not named are at 0 (clamped into
+    /// their limits).
+    pub posture: Vec<(String, f64)>,
+    /// Joints fixed at their posture value (a reduced model).
+    pub locked_joints: Vec<String>,
+    /// The COM height above the ground for walking [m]; `None`: that of the nominal stance.
+    pub com_height: Option<f64>,
+}
+
+/// One sole: the frame at its centre and the size of its box.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sole {
+    /// Frame index (in [`Robot::model`]) at the sole centre, z up when the foot is flat.
+    pub frame: usize,
+    /// The body the foot moves with.
+    pub body: usize,
+    /// The link or frame the description named.
+    pub link: String,
+    /// (length, width) [m].
+    pub size: [f64; 2],
+}
+
+/// A robot ready to walk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    /// Label.
+    pub name: String,
+    /// The kinematic tree (reduced by the locked joints), with the sole-centre frames.
+    pub model: Model,
+    /// Left and right soles.
+    pub soles: [Sole; 2],
+    /// Frame index of the base link.
+    pub base: usize,
+    /// The body of the base frame.
+    pub base_body: usize,
+    /// Nominal configuration (nq): the base at the origin, upright; the joints at the posture.
+    pub posture: Vec<f64>,
+    /// The locked joints and the values they are held at.
+    pub locked: Vec<(String, f64)>,
+    /// COM height above the soles for walking [m].
+    pub com_height: f64,
+    /// COM height above the soles at the nominal posture [m].
+    pub nominal_com_height: f64,
+    /// Lateral distance between the sole centres at the nominal posture [m].
+    pub step_width: f64,
+    /// Length of the shorter leg: the height of its hip joint above its sole at the zero
+    /// configuration (straight legs) [m].
+    pub leg_length: f64,
+}
+
+fn frame_of(model: &Model, name: &str, role: &str) -> Result<usize> {
+    model.frame_index(name).ok_or_else(|| {
+        let lower = name.to_lowercase();
+        let mut close: Vec<&str> = model
+            .frames
+            .iter()
+            .map(|f| f.name.as_str())
+            .filter(|n| {
+                let n = n.to_lowercase();
+                ["foot", "sole", "ankle", "base", "pelvis", "torso"]
+                    .iter()
+                    .any(|k| n.contains(k) && lower.contains(k))
+                    || n.contains(&lower)
+                    || lower.contains(&n)
+            })
+            .take(8)
+            .collect();
+        if close.is_empty() {
+            close = model
+                .frames
+                .iter()
+                .map(|f| f.name.as_str())
+                .take(8)
+                .collect();
+        }
+        invalid!(
+            "{role}: the model {:?} has no link or frame {name:?} (some of its frames: {close:?})",
+            model.name
+        )
+    })
+}
+
+impl Robot {
+    /// Resolves `description` on `model` (a floating-base tree; see the module doc).
+    pub fn new(model: &Model, description: &RobotDescription) -> Result<Self> {
+        let d = description;
+        if !model.floating_base() {
+            return Err(invalid!(
+                "a walking robot needs a floating-base model (load it with floating_base=True)"
+            ));
+        }
+        for (i, s) in d.sole_size.iter().enumerate() {
+            if !(s.is_finite() && *s > 0.0) {
+                return Err(invalid!(
+                    "sole_size[{i}] must be a positive length [m], got {s}"
+                ));
+            }
+        }
+        if d.sole_offset.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(invalid!("sole_offset must be finite"));
+        }
+        if let Some(h) = d.com_height {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(invalid!("com_height must be positive [m], got {h}"));
+            }
+        }
+        // Posture and locked joints by name.
+        let joint = |name: &str, role: &str| {
+            model
+                .bodies
+                .iter()
+                .position(|b| b.joint_name == name && b.kind != JointKind::FreeFlyer)
+                .ok_or_else(|| {
+                    invalid!(
+                        "{role}: the model {:?} has no joint {name:?} (its joints: {:?})",
+                        model.name,
+                        model.joint_names()
+                    )
+                })
+        };
+        let mut q = neutral(model);
+        let mut seen = std::collections::HashSet::new();
+        for (name, value) in &d.posture {
+            let b = &model.bodies[joint(name, "posture")?];
+            if !seen.insert(name.as_str()) {
+                return Err(invalid!("posture: joint {name:?} is given twice"));
+            }
+            if !value.is_finite() {
+                return Err(invalid!("posture: joint {name:?} = {value} is not finite"));
+            }
+            if *value < b.lower - 1e-9 || *value > b.upper + 1e-9 {
+                return Err(invalid!(
+                    "posture: joint {name:?} = {value} is outside its limits [{}, {}]",
+                    b.lower,
+                    b.upper
+                ));
+            }
+            set_joint(&mut q, b.kind, b.idx_q, *value);
+        }
+        // Joints not named: 0, clamped into their limits.
+        for b in &model.bodies {
+            if b.kind.nq() == 1 && !seen.contains(b.joint_name.as_str()) {
+                q[b.idx_q] = 0.0_f64.clamp(b.lower, b.upper);
+            }
+        }
+        let mut locked = Vec::new();
+        for name in &d.locked_joints {
+            let b = &model.bodies[joint(name, "locked_joints")?];
+            if locked.iter().any(|(n, _): &(String, f64)| n == name) {
+                return Err(invalid!("locked_joints lists {name:?} twice"));
+            }
+            locked.push((name.clone(), joint_value(&q, b.kind, b.idx_q)));
+        }
+        if !locked.is_empty() {
+            return Err(invalid!(
+                "locked_joints is not supported by this build yet (a reduced model is needed)"
+            ));
+        }
+        let mut model = model.clone();
+        let posture = q;
+
+        // Soles: the named frames, or new frames at their centres.
+        let names = [&d.left_foot, &d.right_foot];
+        let roles = ["left_foot", "right_foot"];
+        let mut soles = Vec::with_capacity(2);
+        for side in 0..2 {
+            let f = frame_of(&model, names[side], roles[side])?;
+            let body = model.frames[f].body.ok_or_else(|| {
+                invalid!(
+                    "{}: frame {:?} is fixed to the world, not to a foot",
+                    roles[side],
+                    names[side]
+                )
+            })?;
+            let offset = d.sole_offset[side];
+            let frame = if offset == V3::zeros() {
+                f
+            } else {
+                let placement = model.frames[f].placement.compose(&Se3 {
+                    rot: nalgebra::Matrix3::identity(),
+                    trans: offset,
+                });
+                let name = unique_frame_name(&model, &format!("{}_sole_centre", names[side]));
+                model.frames.push(Frame {
+                    name,
+                    body: Some(body),
+                    placement,
+                });
+                model.frames.len() - 1
+            };
+            soles.push(Sole {
+                frame,
+                body,
+                link: names[side].clone(),
+                size: d.sole_size,
+            });
+        }
+        let soles: [Sole; 2] = [soles[0].clone(), soles[1].clone()];
+        if soles[0].body == soles[1].body {
+            return Err(invalid!(
+                "left_foot {:?} and right_foot {:?} move with the same body",
+                d.left_foot,
+                d.right_foot
+            ));
+        }
+        let base = match &d.base {
+            Some(name) => frame_of(&model, name, "base")?,
+            None => model
+                .frames
+                .iter()
+                .position(|f| f.body == Some(0) && f.name == model.bodies[0].link_name)
+                .ok_or_else(|| Error::Internal("the root link has no frame".into()))?,
+        };
+        let base_body = model.frames[base]
+            .body
+            .ok_or_else(|| invalid!("base: frame {:?} is fixed to the world", d.base))?;
+        for s in &soles {
+            if model.supports(s.body, base_body) {
+                return Err(invalid!(
+                    "base {:?} hangs below the foot {:?}: the base must be above both feet",
+                    model.frames[base].name,
+                    s.link
+                ));
+            }
+        }
+        if model.mass() <= 0.0 {
+            return Err(invalid!("the model {:?} has no mass", model.name));
+        }
+
+        // Geometry of the nominal stance (base upright at the origin).
+        let mut data = Data::new(&model);
+        placements(&model, &mut data, &posture);
+        let base_rot = frame_placement(&model, &data, base).rot;
+        let x = [
+            frame_placement(&model, &data, soles[0].frame),
+            frame_placement(&model, &data, soles[1].frame),
+        ];
+        for (side, s) in soles.iter().enumerate() {
+            let up = base_rot.transpose() * x[side].rot.column(2);
+            let tilt = up.z.clamp(-1.0, 1.0).acos();
+            if tilt > MAX_SOLE_TILT {
+                return Err(invalid!(
+                    "{}: the z axis of sole frame {:?} is tilted by {:.1}° from the base's at the \
+                     nominal posture; a sole frame must have z up (and x forward) when its foot \
+                     stands flat — name another frame or set the posture",
+                    roles[side],
+                    s.link,
+                    tilt.to_degrees()
+                ));
+            }
+        }
+        let com = center_of_mass(&model, &data);
+        let ground = 0.5 * (x[0].trans.z + x[1].trans.z);
+        let nominal_com_height = com.z - ground;
+        if nominal_com_height <= 0.0 {
+            return Err(invalid!(
+                "the COM is not above the soles at the nominal posture (height {nominal_com_height:.3} m)"
+            ));
+        }
+        let lateral = base_rot.transpose() * (x[0].trans - x[1].trans);
+        let step_width = lateral.y;
+        if step_width <= 0.0 {
+            return Err(invalid!(
+                "left_foot {:?} is not to the left of right_foot {:?} at the nominal posture \
+                 (lateral distance {step_width:.3} m along the base's y axis)",
+                d.left_foot,
+                d.right_foot
+            ));
+        }
+        placements(&model, &mut data, &neutral(&model));
+        let leg_length = soles
+            .iter()
+            .map(|s| leg_height(&model, &data, base_body, s))
+            .fold(f64::INFINITY, f64::min);
+        Ok(Self {
+            name: d.name.clone().unwrap_or_else(|| model.name.clone()),
+            com_height: d.com_height.unwrap_or(nominal_com_height),
+            model,
+            soles,
+            base,
+            base_body,
+            posture,
+            locked,
+            nominal_com_height,
+            step_width,
+            leg_length,
+        })
+    }
+
+    /// Total mass [kg].
+    pub fn mass(&self) -> f64 {
+        self.model.mass()
+    }
+
+    /// Gravity's magnitude [m/s²] (the model's gravity must be vertical for walking).
+    pub fn gravity(&self) -> f64 {
+        -self.model.gravity.z
+    }
+
+    /// Frame indices of the left and right soles.
+    pub fn sole_frames(&self) -> [usize; 2] {
+        [self.soles[0].frame, self.soles[1].frame]
+    }
+}
+
+/// The height of the leg's first joint (the hip) above the sole at the zero configuration
+/// (straight legs) [m]; `placed` holds that configuration's placements.
+fn leg_height(model: &Model, placed: &Data, base: usize, sole: &Sole) -> f64 {
+    let mut hip = sole.body;
+    while let Some(p) = model.bodies[hip].parent {
+        if model.supports(p, base) {
+            break;
+        }
+        hip = p;
+    }
+    let sole_z = frame_placement(model, placed, sole.frame).trans.z;
+    placed.o_m_i[hip].trans.z - sole_z
+}
+
+fn unique_frame_name(model: &Model, base: &str) -> String {
+    let mut name = base.to_string();
+    let mut k = 1;
+    while model.frame_index(&name).is_some() {
+        k += 1;
+        name = format!("{base}_{k}");
+    }
+    name
+}
+
+fn set_joint(q: &mut [f64], kind: JointKind, idx: usize, value: f64) {
+    match kind {
+        JointKind::RevoluteUnbounded { .. } => {
+            q[idx] = value.cos();
+            q[idx + 1] = value.sin();
+        }
+        JointKind::FreeFlyer => {}
+        _ => q[idx] = value,
+    }
+}
+
+fn joint_value(q: &[f64], kind: JointKind, idx: usize) -> f64 {
+    match kind {
+        JointKind::RevoluteUnbounded { .. } => q[idx + 1].atan2(q[idx]),
+        JointKind::FreeFlyer => 0.0,
+        _ => q[idx],
+    }
+}
+
+/// Test inputs shared by the unit tests of the crate: biped12 as a [`Robot`] with bent knees.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::*;
+    use crate::dynamics::urdf::{model_from_urdf_file, UrdfOptions};
+
+    /// The packaged biped's URDF as a model.
+    pub fn biped12_model() -> Model {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("python/gzmp/robots/biped12/biped12.urdf");
+        model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf")
+    }
+
+    /// biped12 with its soles, knees bent at 0.7 rad.
+    pub fn biped12() -> Robot {
+        let posture = ["l", "r"]
+            .iter()
+            .flat_map(|s| {
+                [
+                    (format!("{s}_hip_pitch"), -0.35),
+                    (format!("{s}_knee"), 0.7),
+                    (format!("{s}_ankle_pitch"), -0.35),
+                ]
+            })
+            .collect();
+        let d = RobotDescription {
+            left_foot: "l_sole".into(),
+            right_foot: "r_sole".into(),
+            sole_size: [0.14, 0.08],
+            posture,
+            ..Default::default()
+        };
+        Robot::new(&biped12_model(), &d).expect("biped12 robot")
+    }
+
+    /// The bent-knee posture with the base 0.43 m up.
+    pub fn bent_knee_pose(model: &Model) -> Vec<f64> {
+        let mut q = biped12().posture;
+        assert_eq!(q.len(), model.nq);
+        q[2] = 0.43;
+        q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::biped12_model as biped;
+    use super::*;
+
+    fn description() -> RobotDescription {
+        RobotDescription {
+            left_foot: "l_sole".into(),
+            right_foot: "r_sole".into(),
+            sole_size: [0.14, 0.08],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_stance_geometry_follows_from_the_model() {
+        let model = biped();
+        let robot = Robot::new(&model, &description()).unwrap();
+        assert_eq!(robot.model.frames[robot.base].name, "pelvis");
+        assert!(
+            (robot.step_width - 0.12).abs() < 1e-9,
+            "{}",
+            robot.step_width
+        );
+        assert!(robot.nominal_com_height > 0.3 && robot.nominal_com_height < 0.5);
+        assert_eq!(robot.com_height, robot.nominal_com_height);
+        assert!(robot.leg_length > 0.3 && robot.leg_length < 0.45);
+        assert!((robot.mass() - model.mass()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_offset_adds_a_sole_centre_frame() {
+        let model = biped();
+        let d = RobotDescription {
+            sole_offset: [V3::new(0.01, 0.0, 0.0); 2],
+            ..description()
+        };
+        let robot = Robot::new(&model, &d).unwrap();
+        assert_eq!(robot.model.frames.len(), model.frames.len() + 2);
+        let f = &robot.model.frames[robot.soles[0].frame];
+        assert_eq!(f.name, "l_sole_sole_centre");
+        let base = &model.frames[model.frame_index("l_sole").unwrap()];
+        assert!(
+            (f.placement.trans - base.placement.trans - V3::new(0.01, 0.0, 0.0)).norm() < 1e-12
+        );
+    }
+
+    #[test]
+    fn mistakes_name_the_frame_or_joint() {
+        let model = biped();
+        let err = |d: RobotDescription| Robot::new(&model, &d).unwrap_err().to_string();
+        let e = err(RobotDescription {
+            left_foot: "left_sole_link".into(),
+            ..description()
+        });
+        assert!(
+            e.contains("left_foot") && e.contains("left_sole_link"),
+            "{e}"
+        );
+        assert!(e.contains("l_sole"), "suggests the close frames: {e}");
+        let e = err(RobotDescription {
+            posture: vec![("elbow".into(), 0.3)],
+            ..description()
+        });
+        assert!(e.contains("posture") && e.contains("elbow"), "{e}");
+        let e = err(RobotDescription {
+            left_foot: "r_sole".into(),
+            right_foot: "l_sole".into(),
+            ..description()
+        });
+        assert!(e.contains("not to the left"), "{e}");
+        let e = err(RobotDescription {
+            sole_size: [0.0, 0.08],
+            ..description()
+        });
+        assert!(e.contains("sole_size"), "{e}");
+        let e = err(RobotDescription {
+            base: Some("l_foot".into()),
+            ..description()
+        });
+        assert!(e.contains("below the foot"), "{e}");
+    }
+}
