@@ -1,0 +1,119 @@
+//! A 1 kHz loop must not allocate: after its first tick, `Controller::compute` allocates
+//! nothing (counted per thread by a global allocator that wraps the system one, so tests
+//! running in parallel do not see each other's allocations).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use gzmp::control::{Controller, ControllerSettings, FootTarget, Targets};
+use gzmp::dynamics::centroidal::com_at;
+use gzmp::dynamics::kinematics::{frame_placement, placements};
+use gzmp::dynamics::spatial::{Motion, M3, V3};
+use gzmp::dynamics::{model_from_urdf_file, Data, UrdfOptions};
+use gzmp::robot::{Robot, RobotDescription};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the thread-local may be gone while a thread shuts down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn biped() -> Robot {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("python/gzmp/robots/biped12/biped12.urdf");
+    let model = model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf");
+    let posture = ["l", "r"]
+        .iter()
+        .flat_map(|s| {
+            [
+                (format!("{s}_hip_pitch"), -0.35),
+                (format!("{s}_knee"), 0.7),
+                (format!("{s}_ankle_pitch"), -0.35),
+            ]
+        })
+        .collect();
+    let d = RobotDescription {
+        left_foot: "l_sole".into(),
+        right_foot: "r_sole".into(),
+        sole_size: [0.14, 0.08],
+        posture,
+        ..Default::default()
+    };
+    Robot::new(&model, &d).expect("robot")
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 64]);
+    assert!(allocations() > before && v.len() == 64);
+}
+
+#[test]
+fn a_controller_tick_allocates_nothing() {
+    let robot = biped();
+    let model = &robot.model;
+    let mut q = robot.posture.clone();
+    q[2] = 0.43;
+    let v: Vec<f64> = (0..model.nv).map(|i| 0.01 * (i as f64).sin()).collect();
+    let mut data = Data::new(model);
+    let com = com_at(model, &mut data, &q);
+    placements(model, &mut data, &q);
+    let [left, right] = robot.sole_frames();
+    let foot = |f: usize, contact: bool| FootTarget {
+        placement: frame_placement(model, &data, f),
+        velocity: Motion::zero(),
+        acceleration: Motion::zero(),
+        contact,
+    };
+    let mut ctrl = Controller::new(&robot, ControllerSettings::default()).expect("controller");
+    ctrl.reset(&q).expect("reset");
+    for swing_left in [false, true] {
+        let targets = Targets {
+            com: [com, V3::zeros(), V3::zeros()],
+            ham: [[0.01, 0.0], [0.0, 0.0]],
+            base: (M3::identity(), V3::zeros(), V3::zeros()),
+            feet: [foot(left, !swing_left), foot(right, true)],
+        };
+        ctrl.compute(&q, &v, &targets).expect("first tick");
+        let before = allocations();
+        for _ in 0..100 {
+            let out = ctrl.compute(&q, &v, &targets).expect("tick");
+            assert!(out.tau.iter().all(|t| t.is_finite()));
+        }
+        let after = allocations();
+        assert_eq!(
+            after - before,
+            0,
+            "{} allocations in 100 ticks ({} support)",
+            after - before,
+            if swing_left { "single" } else { "double" }
+        );
+    }
+}
