@@ -1,9 +1,11 @@
 //! Collision geometry read from the URDF, attached to bodies (for the simulator and drawing).
 
+use std::sync::Arc;
+
 use super::spatial::Se3;
 
-/// A primitive shape, in its own frame (URDF conventions: cylinders and capsules along z).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A collision shape, in its own frame (URDF conventions: cylinders and capsules along z).
+#[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// Box with full side lengths [m].
     Box { size: [f64; 3] },
@@ -13,6 +15,9 @@ pub enum Shape {
     Capsule { radius: f64, length: f64 },
     /// Sphere [m].
     Sphere { radius: f64 },
+    /// The convex hull of a collision mesh: its vertices, (n, 3) [m], the URDF's `scale`
+    /// applied (shared between the models loaded from the same file).
+    ConvexHull { vertices: Arc<[[f64; 3]]> },
 }
 
 /// One collision shape of a link.

@@ -156,6 +156,9 @@ pub struct Model {
     pub body_of_v: Vec<usize>,
     /// Collision shapes from the URDF.
     pub collisions: Vec<Collision>,
+    /// What the loader tolerated (questionable inertias, meshes not loaded, repeated
+    /// elements), one message each naming the link or joint.
+    pub warnings: Vec<String>,
 }
 
 impl Model {
@@ -194,6 +197,7 @@ impl Model {
             children,
             body_of_v,
             collisions: Vec::new(),
+            warnings: Vec::new(),
         }
     }
 

@@ -207,13 +207,6 @@ fn malformed_models_name_the_culprit() {
             TREE.replace(r#"<parent link="b1"/>"#, r#"<parent link="nope"/>"#),
             "nope",
         ),
-        (
-            TREE.replace(
-                r#"ixx="0.01" ixy="0" ixz="0" iyy="0.012""#,
-                r#"ixx="0.001" ixy="0" ixz="0" iyy="0.012""#,
-            ),
-            "triangle",
-        ),
         ("<robot".to_string(), "URDF"),
         (String::new(), "empty"),
     ];
@@ -223,4 +216,23 @@ fn malformed_models_name_the_culprit() {
             .to_string();
         assert!(err.contains(fragment), "{fragment:?} not in {err:?}");
     }
+}
+
+#[test]
+fn questionable_inertia_warns_and_strict_refuses() {
+    // The triangle inequality violated: computed with a warning, refused with `strict`.
+    let text = TREE.replace(
+        r#"ixx="0.01" ixy="0" ixz="0" iyy="0.012""#,
+        r#"ixx="0.001" ixy="0" ixz="0" iyy="0.012""#,
+    );
+    let m = model_from_urdf_str(&text, &UrdfOptions::default()).unwrap();
+    assert_eq!(m.warnings.len(), 1);
+    assert!(m.warnings[0].contains("\"a1\"") && m.warnings[0].contains("triangle"));
+    let strict = UrdfOptions {
+        strict: true,
+        ..Default::default()
+    };
+    let err = model_from_urdf_str(&text, &strict).unwrap_err().to_string();
+    assert!(err.contains("a1") && err.contains("triangle"), "{err}");
+    assert!(tree(true).warnings.is_empty());
 }

@@ -143,6 +143,12 @@ fn shared_shape(shape: &Shape) -> Option<SharedShape> {
             Some(SharedShape::cylinder(length / 2.0, radius))
         }
         Shape::Capsule { radius, length } => Some(SharedShape::capsule_z(length / 2.0, radius)),
+        Shape::ConvexHull { ref vertices } => SharedShape::convex_hull(
+            &vertices
+                .iter()
+                .map(|v| Vector::new(v[0], v[1], v[2]))
+                .collect::<Vec<_>>(),
+        ),
     }
 }
 
