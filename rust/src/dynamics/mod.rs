@@ -2,7 +2,9 @@
 //! conventions — see `model` for the configuration layout).
 //!
 //! * [`spatial`]: placements, motions, forces, rigid and articulated inertias.
-//! * [`model`], [`urdf`], [`geometry`]: the kinematic tree, loaded from URDF.
+//! * [`model`], [`urdf`], [`geometry`]: the kinematic tree, loaded from URDF (tolerant reader,
+//!   inertia policy with warnings, collision meshes as convex hulls).
+//! * [`reduce`]: locking joints at given values (Pinocchio's `buildReducedModel`).
 //! * [`data`]: the preallocated workspace.
 //! * [`kinematics`]: placements, velocities, accelerations, frames, Jacobians.
 //! * [`rnea`], [`aba`], [`crba`]: inverse dynamics, forward dynamics, mass matrix.
@@ -17,6 +19,7 @@ pub mod data;
 pub mod geometry;
 pub mod kinematics;
 pub mod model;
+pub mod reduce;
 pub mod rnea;
 pub mod spatial;
 pub mod urdf;
@@ -24,6 +27,7 @@ pub mod urdf;
 pub use data::Data;
 pub use kinematics::Reference;
 pub use model::{Body, Frame, JointKind, Model};
+pub use reduce::reduced;
 pub use urdf::{model_from_urdf_file, model_from_urdf_str, UrdfOptions};
 
 #[cfg(test)]
