@@ -30,8 +30,12 @@ def test_the_hierarchy() -> None:
     for cls in faults:
         assert issubclass(cls, errors.GzmpError) and issubclass(cls, RuntimeError), cls
         assert not issubclass(cls, ValueError), cls
-    assert set(errors.__all__) == {c.__name__ for c in (*caller, *faults, errors.GzmpError)}
-    for cls in (*caller, *faults, errors.GzmpError):
+    # the one warning category: what a model loader tolerated (not an error)
+    assert issubclass(errors.ModelWarning, UserWarning)
+    assert not issubclass(errors.ModelWarning, errors.GzmpError)
+    everything = (*caller, *faults, errors.GzmpError, errors.ModelWarning)
+    assert set(errors.__all__) == {c.__name__ for c in everything}
+    for cls in everything:
         assert getattr(gzmp, cls.__name__) is cls  # importable from gzmp too
 
 

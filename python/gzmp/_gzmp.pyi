@@ -1,7 +1,7 @@
 """Type stubs of the compiled core ``gzmp._gzmp`` (checked by ``stubtest``)."""
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Final, final
 
 import numpy as np
@@ -291,15 +291,49 @@ class Model:
 
     @staticmethod
     def from_urdf(
-        path: str | os.PathLike[str], floating_base: bool = True, gravity: ArrayLike | None = None
+        path: str | os.PathLike[str],
+        floating_base: bool = True,
+        gravity: ArrayLike | None = None,
+        *,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        strict: bool = False,
+        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
+        reference: ArrayLike | None = None,
     ) -> Model:
         """Loads a URDF file (fixed joints merged; links kept as frames). ``gravity`` (3,)
-        defaults to (0, 0, −9.81) m/s²."""
+        defaults to (0, 0, −9.81) m/s². Questionable inertias load with a
+        :class:`gzmp.ModelWarning` (listed in ``warnings``; ``strict=True`` refuses them).
+        Collision meshes (STL, OBJ, DAE) become convex hulls; ``package_dirs`` are searched for
+        ``package://`` and relative filenames (then ``ROS_PACKAGE_PATH``, then the folders
+        above the file); a mesh not found is a warning. ``locked_joints`` and ``reference``:
+        as :meth:`reduced`."""
     @staticmethod
     def from_urdf_string(
-        xml: str, floating_base: bool = True, gravity: ArrayLike | None = None
+        xml: str,
+        floating_base: bool = True,
+        gravity: ArrayLike | None = None,
+        *,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        strict: bool = False,
+        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
+        reference: ArrayLike | None = None,
     ) -> Model:
-        """Parses a URDF document given as text."""
+        """Parses a URDF document given as text (options as :meth:`from_urdf`; relative mesh
+        filenames are looked up in ``package_dirs`` only)."""
+    def reduced(
+        self,
+        locked_joints: Sequence[str] | Mapping[str, float],
+        q_reference: ArrayLike | None = None,
+    ) -> Model:
+        """The model with ``locked_joints`` fixed (Pinocchio's ``buildReducedModel``): names
+        locked at their values in ``q_reference`` (the full model's q, (nq,); default neutral),
+        or a mapping name → value (angle [rad] or offset [m]) written over it. Locked bodies are
+        merged into their parents; frames and collision shapes are kept; "root_joint" welds
+        the base to the world."""
+    @property
+    def warnings(self) -> list[str]:
+        """What the loader tolerated, one message each naming the link: questionable inertias,
+        collision meshes not loaded, repeated elements."""
     @property
     def name(self) -> str:
         """Robot name from the URDF."""

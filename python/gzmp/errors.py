@@ -3,6 +3,7 @@
 Every gzmp error derives from :class:`GzmpError`. Errors that are the caller's fault (bad
 arguments, weights that admit no stabilizing controller, stepping without a reference) also
 derive from :class:`ValueError`, so ``except ValueError`` works as it would for numpy.
+:class:`ModelWarning` is the warning category of what a model loader tolerated.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ __all__ = [
     "InternalError",
     "InvalidArgumentError",
     "InvalidModelError",
+    "ModelWarning",
     "NoStabilizingSolutionError",
     "NotConvergedError",
     "RobotFellError",
@@ -40,6 +42,14 @@ class NoStabilizingSolutionError(GzmpError, ValueError):
 
 class InvalidModelError(GzmpError, ValueError):
     """A robot model (URDF) is malformed; the message names the link or joint."""
+
+
+class ModelWarning(UserWarning):
+    """A robot model loaded, but with something physically questionable or missing: a point mass,
+    a semi-definite or round-off-negative inertia (clamped), moments violating the triangle
+    inequality, a massless link with inertia, a collision mesh that could not be loaded. The
+    message lists them, each naming the link; ``Model.warnings`` has them all. Silence it with
+    ``warnings.simplefilter("ignore", gzmp.ModelWarning)``; ``strict=True`` refuses instead."""
 
 
 class NotConvergedError(GzmpError, RuntimeError):

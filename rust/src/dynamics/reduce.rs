@@ -11,7 +11,7 @@
 use super::configuration::checked_configuration;
 use super::geometry::Collision;
 use super::kinematics::local_placement;
-use super::model::{Body, Frame, Model};
+use super::model::{Body, Frame, JointKind, Model};
 use super::spatial::Se3;
 use crate::error::Result;
 
@@ -97,6 +97,46 @@ pub fn reduced(model: &Model, locked: &[&str], q_reference: &[f64]) -> Result<Mo
         .collect();
     out.warnings = model.warnings.clone();
     Ok(out)
+}
+
+/// Writes joint positions by name into a configuration `q` of `model`: the angle [rad] of a
+/// revolute or continuous joint (stored as (cos θ, sin θ) for the latter), the offset [m] of
+/// a prismatic one. The free-flyer root has no single value and is refused here.
+pub fn set_joint_values(model: &Model, q: &mut [f64], values: &[(String, f64)]) -> Result<()> {
+    if q.len() != model.nq {
+        return Err(crate::invalid!(
+            "the configuration must have nq = {} entries, got {}",
+            model.nq,
+            q.len()
+        ));
+    }
+    for (name, value) in values {
+        let Some(b) = model.bodies.iter().find(|b| b.joint_name == *name) else {
+            return Err(crate::invalid!(
+                "no joint {name:?} in the model (joints: {:?})",
+                model.joint_names()
+            ));
+        };
+        if !value.is_finite() {
+            return Err(crate::invalid!(
+                "the value of joint {name:?} must be finite, got {value}"
+            ));
+        }
+        match b.kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => q[b.idx_q] = *value,
+            JointKind::RevoluteUnbounded { .. } => {
+                q[b.idx_q] = value.cos();
+                q[b.idx_q + 1] = value.sin();
+            }
+            JointKind::FreeFlyer => {
+                return Err(crate::invalid!(
+                    "joint {name:?} is the free flyer: give its 7 values in the reference \
+                     configuration instead"
+                ))
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

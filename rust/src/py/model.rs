@@ -4,7 +4,7 @@ use std::sync::{Arc, Mutex};
 
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyList;
+use pyo3::types::{PyDict, PyList, PyString};
 
 use super::arrays::{shape_str, to_array, to_vector};
 use super::errors::{guarded, guarded_detached, invalid, to_py};
@@ -21,6 +21,7 @@ use crate::dynamics::kinematics::{
     accelerations, chain_placements, frame_classical_acceleration, frame_jacobian, frame_placement,
     frame_velocity, placements, velocities, Reference,
 };
+use crate::dynamics::reduce::{reduced, set_joint_values};
 use crate::dynamics::rnea::rnea;
 use crate::dynamics::spatial::{Force, V3};
 use crate::dynamics::{
@@ -357,20 +358,121 @@ fn gravity_vector(py: Python<'_>, g: Option<&Bound<'_, PyAny>>) -> PyResult<V3> 
     }
 }
 
+/// `model` with `locked` joints fixed at `reference` (see `Model.reduced`); `model` itself
+/// when nothing is locked.
+fn lock(
+    py: Python<'_>,
+    model: Model,
+    locked: Option<&Bound<'_, PyAny>>,
+    reference: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Model> {
+    let reference = reference.filter(|r| !r.is_none());
+    let Some(locked) = locked.filter(|l| !l.is_none()) else {
+        if reference.is_some() {
+            return Err(invalid(
+                py,
+                "a reference configuration was given but no locked_joints".to_string(),
+            ));
+        }
+        return Ok(model);
+    };
+    let (names, values): (Vec<String>, Vec<(String, f64)>) = if let Ok(map) =
+        locked.cast::<PyDict>()
+    {
+        let mut values = Vec::new();
+        for (k, v) in map.iter() {
+            let name: String = k
+                .extract()
+                .map_err(|_| invalid(py, "locked_joints keys must be joint names".to_string()))?;
+            let value: f64 = v
+                .extract()
+                .map_err(|_| invalid(py, format!("locked_joints[{name:?}] must be a number")))?;
+            values.push((name, value));
+        }
+        (values.iter().map(|(n, _)| n.clone()).collect(), values)
+    } else if locked.is_instance_of::<PyString>() {
+        return Err(invalid(
+            py,
+            "locked_joints must be a list of joint names (or a dict name -> value), not a \
+                 string"
+                .to_string(),
+        ));
+    } else {
+        let names: Vec<String> = locked.extract().map_err(|_| {
+            invalid(
+                py,
+                "locked_joints must be a list of joint names or a dict name -> value".to_string(),
+            )
+        })?;
+        (names, Vec::new())
+    };
+    let q = match reference {
+        Some(r) => to_vector(py, r, "q_reference", model.nq)?,
+        None => neutral(&model),
+    };
+    guarded_detached(py, move || {
+        let mut q = q;
+        set_joint_values(&model, &mut q, &values)?;
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        reduced(&model, &names, &q)
+    })
+}
+
+/// Issues the loader's warnings as one `gzmp.ModelWarning` (a `UserWarning` when the Python
+/// package is not importable), listing the first dozen.
+fn warn_loaded(py: Python<'_>, source: &str, model: &Model) -> PyResult<()> {
+    const SHOWN: usize = 12;
+    let all = &model.warnings;
+    if all.is_empty() {
+        return Ok(());
+    }
+    let mut message = format!(
+        "{source}: loaded with {} warning{} (Model.warnings lists them):",
+        all.len(),
+        if all.len() == 1 { "" } else { "s" }
+    );
+    for w in all.iter().take(SHOWN) {
+        message.push_str("\n  ");
+        message.push_str(w);
+    }
+    if all.len() > SHOWN {
+        message.push_str(&format!("\n  … and {} more", all.len() - SHOWN));
+    }
+    let category = py
+        .import("gzmp.errors")
+        .and_then(|m| m.getattr("ModelWarning"))
+        .unwrap_or_else(|_| py.get_type::<pyo3::exceptions::PyUserWarning>().into_any());
+    let text = std::ffi::CString::new(message.replace('\0', " "))
+        .map_err(|e| invalid(py, e.to_string()))?;
+    PyErr::warn(py, &category, &text, 1)
+}
+
 #[pymethods]
 impl PyModel {
-    /// Loads a URDF file. `floating_base` gives the root link a free-flyer joint.
+    /// Loads a URDF file. `floating_base` gives the root link a free-flyer joint;
+    /// `package_dirs` are searched for `package://` and relative mesh filenames (then
+    /// `ROS_PACKAGE_PATH`, then the folders above the file); `strict` refuses questionable
+    /// inertias instead of warning; `locked_joints` (names, or names → values) are fixed at
+    /// their values in `reference` (full model's q, default neutral), as `reduced` does.
     #[staticmethod]
-    #[pyo3(signature = (path, floating_base = true, gravity = None))]
+    #[pyo3(signature = (path, floating_base = true, gravity = None, *, package_dirs = None,
+                        strict = false, locked_joints = None, reference = None))]
+    #[allow(clippy::too_many_arguments)]
     fn from_urdf(
         py: Python<'_>,
         path: std::path::PathBuf,
         floating_base: bool,
         gravity: Option<&Bound<'_, PyAny>>,
+        package_dirs: Option<Vec<std::path::PathBuf>>,
+        strict: bool,
+        locked_joints: Option<&Bound<'_, PyAny>>,
+        reference: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let options = UrdfOptions {
             floating_base,
             gravity: gravity_vector(py, gravity)?,
+            strict,
+            package_dirs: package_dirs.unwrap_or_default(),
         };
         if !path.exists() {
             return Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!(
@@ -378,25 +480,64 @@ impl PyModel {
                 path.display()
             )));
         }
+        let source = path.display().to_string();
         let model = guarded_detached(py, move || model_from_urdf_file(&path, &options))?;
+        let model = lock(py, model, locked_joints, reference)?;
+        warn_loaded(py, &source, &model)?;
         Ok(Self::wrap(model))
     }
 
-    /// Parses a URDF document given as text.
+    /// Parses a URDF document given as text (options as `from_urdf`; relative mesh filenames
+    /// are looked up in `package_dirs` only).
     #[staticmethod]
-    #[pyo3(signature = (xml, floating_base = true, gravity = None))]
+    #[pyo3(signature = (xml, floating_base = true, gravity = None, *, package_dirs = None,
+                        strict = false, locked_joints = None, reference = None))]
+    #[allow(clippy::too_many_arguments)]
     fn from_urdf_string(
         py: Python<'_>,
         xml: String,
         floating_base: bool,
         gravity: Option<&Bound<'_, PyAny>>,
+        package_dirs: Option<Vec<std::path::PathBuf>>,
+        strict: bool,
+        locked_joints: Option<&Bound<'_, PyAny>>,
+        reference: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let options = UrdfOptions {
             floating_base,
             gravity: gravity_vector(py, gravity)?,
+            strict,
+            package_dirs: package_dirs.unwrap_or_default(),
         };
         let model = guarded_detached(py, move || model_from_urdf_str(&xml, &options))?;
+        let model = lock(py, model, locked_joints, reference)?;
+        let source = format!("URDF {:?}", model.name);
+        warn_loaded(py, &source, &model)?;
         Ok(Self::wrap(model))
+    }
+
+    /// The model with `locked_joints` fixed (Pinocchio's `buildReducedModel`): a list of joint
+    /// names locked at their values in `q_reference` (the full model's q, (nq,); default
+    /// neutral), or a mapping name → value (angle [rad] or offset [m]) written over it.
+    /// Locked bodies are merged into their parents; frames and collision shapes are kept.
+    #[pyo3(signature = (locked_joints, q_reference = None))]
+    fn reduced(
+        &self,
+        py: Python<'_>,
+        locked_joints: &Bound<'_, PyAny>,
+        q_reference: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let model = lock(py, (*self.model).clone(), Some(locked_joints), q_reference)?;
+        Ok(Self::wrap(model))
+    }
+
+    /// What the loader tolerated, one message each naming the link or joint: questionable
+    /// inertias (point masses, semi-definite or round-off tensors — clamped —, triangle
+    /// inequality, massless links with inertia), collision meshes not loaded, repeated
+    /// elements. Also issued as one `gzmp.ModelWarning` when the model is loaded.
+    #[getter]
+    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, &self.model.warnings)
     }
 
     /// Robot name from the URDF.

@@ -148,9 +148,12 @@ pub fn check(inertial: Option<&InertialDesc>, strict: bool) -> Result<Checked, S
              as given (it adds rotational inertia only)",
             moments(&clamped)
         ));
+    } else if clamped[2] == 0.0 {
+        warnings.push(format!("point mass: {m} kg with zero rotational inertia"));
     } else if clamped[2] <= tol {
         warnings.push(format!(
-            "point mass: {m} kg with zero rotational inertia (principal moments {})",
+            "point mass: {m} kg with a rotational inertia of round-off size (principal \
+             moments {})",
             moments(&clamped)
         ));
     } else if clamped[0] <= tol {

@@ -38,6 +38,8 @@ pub fn resolve(
     if let Some((scheme, rest)) = filename.split_once("://") {
         match scheme {
             "package" | "model" => {
+                // "package:///pkg/..." (an empty host) is common: Pinocchio reads it as well.
+                let rest = rest.trim_start_matches('/');
                 let (package, inner) = rest.split_once('/').unwrap_or((rest, ""));
                 // Last, the folders above the URDF (a description unpacked as a whole).
                 let above = urdf_dir.into_iter().flat_map(Path::ancestors);
@@ -136,9 +138,24 @@ pub fn hull(path: &Path) -> Result<Hull, String> {
     Ok(hull)
 }
 
+/// True for a binary STL (size 84 + 50 n for the n triangles its header announces) that
+/// begins with "solid", the ASCII keyword.
+fn is_binary_stl_named_solid(bytes: &[u8]) -> bool {
+    if bytes.len() < 84 || !bytes.starts_with(b"solid") {
+        return false;
+    }
+    let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+    bytes.len() as u64 == 84 + 50 * n
+}
+
 /// Reads the mesh and computes its hull (panics of either library become an `Err`).
 fn compute(path: &Path) -> Result<Hull, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+    let mut bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+    if is_binary_stl_named_solid(&bytes) {
+        // A binary STL whose 80-byte header starts with "solid" (CAD exporters write that)
+        // would be read as ASCII: blank the header, which binary STL ignores anyway.
+        bytes[..5].fill(b' ');
+    }
     let outcome = std::panic::catch_unwind(|| -> Result<Hull, String> {
         let scene = mesh_loader::Loader::default()
             .load_from_slice(&bytes, path)
@@ -235,6 +252,26 @@ mod tests {
         let h = hull(&found).unwrap();
         assert_eq!(h.len(), 4);
         assert!(Arc::ptr_eq(&h, &hull(&found).unwrap()), "cached");
+        let mut binary = b"solid exported by CAD".to_vec();
+        binary.resize(80, b' ');
+        binary.extend_from_slice(&4u32.to_le_bytes());
+        for f in [[o, x, y], [o, x, z], [o, y, z], [x, y, z]] {
+            binary.extend_from_slice(&[0u8; 12]);
+            for v in f {
+                for c in v {
+                    binary.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+            binary.extend_from_slice(&[0u8; 2]);
+        }
+        std::fs::write(pkg.join("binary.stl"), &binary).unwrap();
+        assert_eq!(hull(&pkg.join("binary.stl")).unwrap().len(), 4);
+        let triple = resolve(
+            "package:///my_robot/meshes/t.stl",
+            None,
+            std::slice::from_ref(&share),
+        );
+        assert_eq!(triple.unwrap(), pkg.join("t.stl"));
         // a flat mesh is a flat polyhedron (parry collides with it); a line is nothing
         std::fs::write(pkg.join("flat.stl"), ascii_stl(&[[o, x, y]])).unwrap();
         assert_eq!(hull(&pkg.join("flat.stl")).unwrap().len(), 3);
