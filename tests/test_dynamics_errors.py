@@ -11,12 +11,13 @@ import pytest
 
 import gzmp
 from dynamics_cases import biped12_path
-from urdf_factory import malformed_urdfs, random_urdf
+from urdf_factory import malformed_urdfs, questionable_urdfs, random_urdf
 
 if not hasattr(gzmp, "Model"):
     pytest.skip("gzmp.Model is not built yet", allow_module_level=True)
 
 MALFORMED = malformed_urdfs()
+QUESTIONABLE = questionable_urdfs()
 
 
 def invalid_model_error() -> type[Exception]:
@@ -35,6 +36,21 @@ def test_malformed_urdf_refused(name: str, floating: bool) -> None:
     with pytest.raises(invalid_model_error()) as info:
         gzmp.Model.from_urdf_string(text, floating_base=floating)
     assert fragment in str(info.value), f"{name}: {info.value!s} does not name {fragment!r}"
+
+
+@pytest.mark.parametrize("name", sorted(QUESTIONABLE))
+@pytest.mark.parametrize("floating", [True, False])
+def test_questionable_inertia_warns_and_strict_refuses(name: str, floating: bool) -> None:
+    """Inertias that were refused before the loading policy (issue 13): now computed with a
+    ``ModelWarning`` naming the link (``Model.warnings`` too); ``strict=True`` refuses them."""
+    text, link, what = QUESTIONABLE[name]
+    with pytest.warns(gzmp.ModelWarning, match=link) as caught:
+        model = gzmp.Model.from_urdf_string(text, floating_base=floating)
+    assert len(caught) == 1
+    assert [w for w in model.warnings if w.startswith(f'link "{link}"') and what in w]
+    with pytest.raises(invalid_model_error()) as info:
+        gzmp.Model.from_urdf_string(text, floating_base=floating, strict=True)
+    assert link in str(info.value)
 
 
 @pytest.mark.parametrize("name", ["negative_mass", "zero_axis", "not_xml"])

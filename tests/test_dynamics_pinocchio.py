@@ -39,17 +39,23 @@ REFERENCES = ("local", "local_world_aligned", "world")
 class Pair:
     """The same robot loaded by gzmp and by Pinocchio, with the index maps between them."""
 
-    def __init__(self, case: Case) -> None:
+    def __init__(self, case: Case, models: tuple[Any, Any] | None = None) -> None:
+        """``models``: an already loaded (gzmp, Pinocchio) pair of floating-base models (real
+        robots) instead of the case's URDF."""
         self.case = case
-        xml = case.urdf()
-        if case.seed is None:
-            self.gz = gzmp.Model.from_urdf(biped12_path(), floating_base=case.floating)
+        if models is not None:
+            assert case.floating
+            self.gz, self.pm = models
         else:
-            self.gz = gzmp.Model.from_urdf_string(xml, floating_base=case.floating)
-        if case.floating:
-            self.pm = pin.buildModelFromXML(xml, pin.JointModelFreeFlyer())
-        else:
-            self.pm = pin.buildModelFromXML(xml)
+            xml = case.urdf()
+            if case.seed is None:
+                self.gz = gzmp.Model.from_urdf(biped12_path(), floating_base=case.floating)
+            else:
+                self.gz = gzmp.Model.from_urdf_string(xml, floating_base=case.floating)
+            if case.floating:
+                self.pm = pin.buildModelFromXML(xml, pin.JointModelFreeFlyer())
+            else:
+                self.pm = pin.buildModelFromXML(xml)
         self.pd = self.pm.createData()
         # Pinocchio leaves a fixed base's root link (model.inertias[0]) out of the COM, the total
         # mass and the centroidal quantities; gzmp counts every link. The reference for those is

@@ -5,12 +5,19 @@ another exception); very large documents load in bounded time or are refused by 
 The mutations start from the packaged biped12.urdf: byte-range deletions and duplications,
 numbers replaced by NaN, negative, huge or non-numeric text, tag and attribute names changed,
 truncation, and random bytes. The count of documents tried is printed at the end of the run.
+
+Every refusal must be for one of the reasons the README states (``REFUSAL_REASONS``; the loading
+policy of issue 13: questionable inertias now load with a warning) — the count per reason is
+printed after the module's tests.
 """
 
 from __future__ import annotations
 
 import re
 import time
+import warnings
+from collections import Counter
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -25,6 +32,43 @@ BIPED = gzmp.models.biped12_path().read_text()
 NUMBERS = [m.span() for m in re.finditer(r"-?\d+\.?\d*(?:e-?\d+)?", BIPED)]
 NAMES = [m.span(1) for m in re.finditer(r"<(\w+)", BIPED)]
 ATTRIBUTES = [m.span(1) for m in re.finditer(r"\s(\w+)=\"", BIPED)]
+
+# The reasons a URDF is refused (README, "Loading robots"), each as a pattern of its message.
+REFUSAL_REASONS = {
+    "not XML, not a <robot>, empty": r"not a (valid )?URDF document|the URDF is empty",
+    "a non-finite number": r"must be finite",
+    "a malformed dynamics element": (
+        r"not a number|expected \d+ numbers|has no \S+ attribute|has no <|no <\w+> element"
+        r"|unknown joint type|no \"type\" attribute|has no name|<geometry> is empty"
+    ),
+    "a negative mass": r"mass must be ≥ 0",
+    "a clearly indefinite inertia": r"rotational inertia is indefinite",
+    "an unusable joint or shape": (
+        r"axis must be a non-zero|limits must satisfy|is not supported|sizes must be finite and"
+        r" positive|scale must be finite"
+    ),
+    "not one tree": (
+        r"does not exist|two parent joints|root link|not connected|defined twice|has no <link>"
+    ),
+    "too large": r"at most \d+",
+}
+REFUSED_BY_REASON: Counter[str] = Counter()
+
+
+def refusal_reason(message: str) -> str | None:
+    return next((k for k, p in REFUSAL_REASONS.items() if re.search(p, message)), None)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def print_refusal_reasons(request: pytest.FixtureRequest) -> Iterator[None]:
+    yield
+    capture = request.config.pluginmanager.get_plugin("capturemanager")
+    if REFUSED_BY_REASON and capture is not None:
+        with capture.global_and_fixture_disabled():
+            print("\n  mutated URDFs refused, by reason:")
+            for reason, n in REFUSED_BY_REASON.most_common():
+                print(f"    {n:4d}  {reason}")
+
 
 FUZZ = settings(
     max_examples=300,
@@ -99,10 +143,15 @@ def mutated_urdf(draw: st.DrawFn) -> str:
 def test_mutated_urdf_loads_or_is_refused_clearly(xml: str, floating: bool) -> None:
     count_input("Model.from_urdf_string")
     try:
-        model = gzmp.Model.from_urdf_string(xml, floating_base=floating)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", gzmp.ModelWarning)  # questionable, computed with
+            model = gzmp.Model.from_urdf_string(xml, floating_base=floating)
     except InvalidModelError as e:
         count_refused("Model.from_urdf_string")
         assert str(e) and "\n" not in str(e).strip()[:200]
+        reason = refusal_reason(str(e))
+        assert reason is not None, f"refused for a reason the README does not state: {e}"
+        REFUSED_BY_REASON[reason] += 1
         return
     q = model.neutral()
     assert np.isfinite(model.mass) and model.mass > 0
@@ -143,5 +192,16 @@ def test_a_urdf_with_thousands_of_links_loads(capsys: pytest.CaptureFixture[str]
 
 def test_a_urdf_past_the_link_limit_is_refused_by_size() -> None:
     many = "".join(f'<link name="l{i}"/>' for i in range(100_001))
-    with pytest.raises(InvalidModelError, match="100001 links; at most 100000"):
+    with pytest.raises(InvalidModelError, match="100001 links; at most 100000") as info:
         gzmp.Model.from_urdf_string(f'<robot name="huge">{many}</robot>')
+    assert refusal_reason(str(info.value)) == "too large"
+
+
+def test_every_stated_reason_is_recognized() -> None:
+    """The malformed robots of the factory are each refused for a stated reason."""
+    from urdf_factory import malformed_urdfs
+
+    for name, (text, _) in malformed_urdfs().items():
+        with pytest.raises(InvalidModelError) as info:
+            gzmp.Model.from_urdf_string(text)
+        assert refusal_reason(str(info.value)) is not None, (name, str(info.value))

@@ -6,7 +6,9 @@ nothing in a loader or an algorithm can lean on canonical axes, diagonal inertia
 deterministic given its arguments.
 
 ``malformed_urdfs`` lists robots that a loader must refuse, each with the substring (the offending
-link or joint name) its error message must contain.
+link or joint name) its error message must contain; ``questionable_urdfs`` robots whose inertias
+are physically questionable but usable: they load with a warning naming the link (and are refused
+with ``strict=True``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import math
 
 import numpy as np
 
-__all__ = ["MOVING_JOINT_TYPES", "malformed_urdfs", "random_urdf"]
+__all__ = ["MOVING_JOINT_TYPES", "malformed_urdfs", "questionable_urdfs", "random_urdf"]
 
 MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 
@@ -199,6 +201,7 @@ def random_urdf(
 # ---------------------------------------------------------------------------------------------
 
 _GOOD_INERTIA = 'ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.025"'
+_ZERO_INERTIA = 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'
 
 
 def _link(name: str, mass: str = "1.0", inertia: str = _GOOD_INERTIA) -> str:
@@ -240,8 +243,9 @@ def malformed_urdfs() -> dict[str, tuple[str, str]]:
 
     - a mass must be finite and ≥ 0; a negative mass is always refused. (A zero or omitted mass is
       legal, e.g. for a frame link carried by a fixed joint.)
-    - an inertia tensor must be finite, symmetric positive definite and satisfy the triangle
-      inequality of principal moments (I₁ ≤ I₂ + I₃ and permutations).
+    - an inertia tensor must be finite and not clearly indefinite (a principal moment below
+      minus the round-off tolerance); what is only questionable loads with a warning
+      (``questionable_urdfs``).
     - a moving joint's axis must be non-zero and finite.
     - every joint's parent and child must be links of the file; names are unique.
     - the links form one tree: exactly one root, no link with two parents, no cycle.
@@ -288,30 +292,6 @@ def malformed_urdfs() -> dict[str, tuple[str, str]]:
                 _joint("j1", "base", "negative_inertia_link"),
             ),
             "negative_inertia_link",
-        ),
-        "inertia_triangle_inequality": (
-            # positive definite, but izz > ixx + iyy: no physical mass distribution has it
-            _robot(
-                base,
-                _link(
-                    "triangle_link",
-                    inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.03"',
-                ),
-                _joint("j1", "base", "triangle_link"),
-            ),
-            "triangle_link",
-        ),
-        "inertia_triangle_inequality_rotated": (
-            # the same principal moments (0.01, 0.01, 0.03) seen in a frame rotated 45° about x
-            _robot(
-                base,
-                _link(
-                    "rotated_triangle_link",
-                    inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0.01" izz="0.02"',
-                ),
-                _joint("j1", "base", "rotated_triangle_link"),
-            ),
-            "rotated_triangle_link",
         ),
         "zero_axis": (
             _robot(base, _link("l1"), _joint("zero_axis_joint", "base", "l1", axis="0 0 0")),
@@ -373,5 +353,83 @@ def malformed_urdfs() -> dict[str, tuple[str, str]]:
         ),
         "not_xml": ("this is not a robot description {", "URDF"),
         "empty_string": ("", "URDF"),
+    }
+    return cases
+
+
+def questionable_urdfs() -> dict[str, tuple[str, str, str]]:
+    """Robots that load with a warning and are refused with ``strict=True``: name → (URDF text,
+    the link the warning names, a substring of the warning). Each is found in real descriptions
+    (Talos' optical frame, Bolt's feet, ANYmal's base, Allegro's and PR2's links)."""
+    base = _link("base")
+    cases: dict[str, tuple[str, str, str]] = {
+        "inertia_triangle_inequality": (
+            # positive definite, but izz > ixx + iyy: no physical mass distribution has it
+            _robot(
+                base,
+                _link(
+                    "triangle_link",
+                    inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.03"',
+                ),
+                _joint("j1", "base", "triangle_link"),
+            ),
+            "triangle_link",
+            "triangle inequality",
+        ),
+        "inertia_triangle_inequality_rotated": (
+            # the same principal moments (0.01, 0.01, 0.03) seen in a frame rotated 45° about x
+            _robot(
+                base,
+                _link(
+                    "rotated_triangle_link",
+                    inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0.01" izz="0.02"',
+                ),
+                _joint("j1", "base", "rotated_triangle_link"),
+            ),
+            "rotated_triangle_link",
+            "triangle inequality",
+        ),
+        "point_mass": (
+            _robot(
+                base,
+                _link("optical_frame", mass="0.01", inertia=_ZERO_INERTIA),
+                _joint("fix_optical", "base", "optical_frame", kind="fixed"),
+            ),
+            "optical_frame",
+            "point mass",
+        ),
+        "massless_with_inertia": (
+            _robot(
+                base,
+                _link("massless_foot", mass="0", inertia=_GOOD_INERTIA),
+                _joint("j1", "base", "massless_foot", kind="fixed"),
+            ),
+            "massless_foot",
+            "massless link",
+        ),
+        "round_off_negative": (
+            _robot(
+                base,
+                _link(
+                    "round_off_link",
+                    inertia='ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="-2.2e-22"',
+                ),
+                _joint("j1", "base", "round_off_link"),
+            ),
+            "round_off_link",
+            "round-off",
+        ),
+        "semi_definite": (
+            _robot(
+                base,
+                _link(
+                    "rod_link",
+                    inertia='ixx="0" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"',
+                ),
+                _joint("j1", "base", "rod_link"),
+            ),
+            "rod_link",
+            "semi-definite",
+        ),
     }
     return cases

@@ -377,6 +377,10 @@ impl Inertia {
         }
         let com = (self.com * self.mass + o.com * o.mass) / mass;
         let shift = |m: f64, d: V3| {
+            if m == 0.0 {
+                // A massless part adds no parallel-axis term, however far away it sits.
+                return M3::zeros();
+            }
             let s = skew(&d);
             -(s * s) * m
         };

@@ -135,11 +135,13 @@ pub fn parse(text: &str) -> Res<UrdfDoc> {
     };
     let mut patched: Option<String> = None;
     let mut declared = Vec::new();
+    let mut repaired: Option<Vec<String>> = None;
     loop {
         let source = patched.as_deref().unwrap_or(text);
         match Document::parse_with_options(source, options) {
             Ok(doc) => {
                 let mut out = read_robot(&doc)?;
+                out.notes.extend(repaired.unwrap_or_default());
                 for prefix in declared {
                     out.notes.push(format!(
                         "the namespace prefix {prefix:?} is used but never declared (a xacro \
@@ -168,9 +170,56 @@ pub fn parse(text: &str) -> Res<UrdfDoc> {
                     "the URDF has more than {MAX_NODES} XML nodes; it is refused by size"
                 ))
             }
-            Err(e) => return Err(format!("not a valid URDF document: {e}")),
+            Err(e) => {
+                if repaired.is_none() {
+                    if let Some((fixed, notes)) = repair(source) {
+                        patched = Some(fixed);
+                        repaired = Some(notes);
+                        continue;
+                    }
+                }
+                return Err(format!("not a valid URDF document: {e}"));
+            }
         }
     }
+}
+
+/// What XML refuses but a URDF reader can safely read past (TinyXML, under urdfdom, does): a
+/// malformed `<?xml …?>` declaration at the start (the text is already decoded) and control
+/// characters, which are read as spaces. `None` when there is neither.
+fn repair(text: &str) -> Option<(String, Vec<String>)> {
+    let mut notes = Vec::new();
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    let lead = text.len() - text.trim_start().len();
+    if text[lead..].starts_with("<?") {
+        if let Some(end) = text[lead..].find("?>") {
+            let declaration = &text[lead..lead + end + 2];
+            if Document::parse(&format!("{declaration}<r/>")).is_err() {
+                out.push_str(&text[..lead]);
+                out.extend(declaration.chars().map(|c| if c == '\n' { c } else { ' ' }));
+                rest = &text[lead + end + 2..];
+                notes.push("the XML declaration is malformed; it is ignored".to_string());
+            }
+        }
+    }
+    let mut controls = 0usize;
+    for c in rest.chars() {
+        let allowed = !c.is_control() || matches!(c, '\t' | '\n' | '\r') || (c as u32) > 0x9f;
+        if allowed && c != '\u{fffe}' && c != '\u{ffff}' {
+            out.push(c);
+        } else {
+            controls += 1;
+            out.push(' ');
+        }
+    }
+    if controls > 0 {
+        notes.push(format!(
+            "{controls} control character{} (not allowed in XML) read as spaces",
+            if controls == 1 { "" } else { "s" }
+        ));
+    }
+    (!notes.is_empty()).then_some((out, notes))
 }
 
 /// Byte offset just after the name of the `<robot` start tag (where attributes may go).
@@ -526,6 +575,22 @@ mod tests {
             assert!(err.contains(fragment), "{err} does not contain {fragment}");
         }
         assert!(parse("<robt/>").unwrap_err().contains("not <robot>"));
+        // what TinyXML reads past: a broken declaration, control characters in a comment
+        let doc = parse(
+            "<?xml link=\"1.0\"?>\n<!-- a\u{12}b --><robot name=\"r\">\0<link name=\"a\"/></robot>",
+        )
+        .unwrap();
+        assert_eq!(doc.links.len(), 1);
+        assert!(
+            doc.notes.iter().any(|n| n.contains("declaration")),
+            "{:?}",
+            doc.notes
+        );
+        assert!(
+            doc.notes.iter().any(|n| n.contains("2 control characters")),
+            "{:?}",
+            doc.notes
+        );
         assert!(parse("<robot").unwrap_err().contains("not a valid URDF"));
     }
 }
