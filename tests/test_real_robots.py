@@ -122,6 +122,8 @@ class Outcome:
     reason: str = ""
     warnings: list[str] = field(default_factory=list)
     aba: str = ""
+    aba_compared: int = 0
+    states: int = 0
     seconds: float = 0.0
     failures: list[str] = field(default_factory=list)
 
@@ -144,7 +146,8 @@ def compare(path: pathlib.Path) -> Outcome:
     try:
         pm = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
     except Exception as e:  # Pinocchio's own refusal (ur3.urdf has no robot name, no link)
-        out.status, out.reason = "pinocchio refuses", str(e).splitlines()[0][:80]
+        first_line = str(e).splitlines()[0].replace(str(path), rel(path))
+        out.status, out.reason = "pinocchio refuses", first_line[:100]
         try:
             load(path)
         except gzmp.InvalidModelError as gz_refusal:
@@ -211,6 +214,7 @@ def compare_dynamics(p: RobotPair, out: Outcome) -> None:
             except gzmp.InvalidArgumentError as e:
                 assert "forward dynamics is undefined" in str(e), str(e)
                 undefined += 1
+    out.aba_compared, out.states = regular, N_STATES
     out.aba = f"compared at {regular}/{N_STATES}" + (
         f", refused as undefined at {undefined} (M singular)" if undefined else ""
     )
@@ -257,7 +261,12 @@ def test_every_example_robot_data_urdf_against_pinocchio(
                 kinds[kind] = kinds.get(kind, 0) + 1
         print("    warnings by kind: " + "; ".join(f"{k} ×{n}" for k, n in sorted(kinds.items())))
         undefined = [o.path for o in outcomes if "undefined" in o.aba]
-        print(f"    ABA refused as undefined (M singular) at some state: {undefined}")
+        states = sum(o.states for o in outcomes)
+        print(
+            f"    RNEA, CRBA, COM, h_G compared at {states} states; ABA at "
+            f"{sum(o.aba_compared for o in outcomes)} (cond(M) ≤ {ABA_MAX_CONDITION:.0e}); "
+            f"refused as undefined (M singular) at some state: {undefined}"
+        )
     failures = [f"{o.path}: {f}" for o in outcomes for f in o.failures]
     assert not failures, "\n".join(failures)
     # Pinocchio reads every file but one; gzmp computes with all but the genuinely unusable.

@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 
 /// Fills `data.out` with the generalized acceleration for `q`, `v`, torques `tau` and optional
 /// external wrenches per body (body frame). Fails when an articulated inertia is singular
-/// (a joint that moves only massless bodies).
+/// (a joint that moves only massless bodies, or point masses on its axis).
 pub fn aba(
     model: &Model,
     data: &mut Data,
@@ -59,8 +59,8 @@ pub fn aba(
         let scale = 1e-14 * (1.0 + ia.a[(0, 0)] + ia.a[(1, 1)] + ia.a[(2, 2)]);
         if d.is_nan() || d <= scale {
             return Err(Error::InvalidArgument(format!(
-                "forward dynamics is undefined: joint {:?} moves only massless bodies \
-                 (articulated inertia {d:.3e} along its axis)",
+                "forward dynamics is undefined: joint {:?} moves no inertia along its axis \
+                 (only massless bodies or point masses on the axis: articulated inertia {d:.3e})",
                 b.joint_name
             )));
         }
