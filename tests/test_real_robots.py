@@ -318,6 +318,19 @@ def test_missing_meshes_are_warnings_naming_the_file(tmp_path: pathlib.Path) -> 
     assert not [w for w in with_dirs.warnings if "collision mesh" in w]
 
 
+def test_ros_package_path_is_searched(
+    tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    copy = tmp_path / "talos.urdf"
+    copy.write_text(TALOS.read_text())
+    monkeypatch.setenv("ROS_PACKAGE_PATH", f"{tmp_path / 'nothing'}:{SHARE}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", gzmp.ModelWarning)
+        model = gzmp.Model.from_urdf(copy)
+    assert not [w for w in model.warnings if "collision mesh" in w]
+    assert len(model.warnings) == 5  # the point masses only
+
+
 # -------------------------------------------------------------------------------- meshes, sim
 
 
