@@ -30,7 +30,7 @@ def test_the_hierarchy() -> None:
     for cls in faults:
         assert issubclass(cls, errors.GzmpError) and issubclass(cls, RuntimeError), cls
         assert not issubclass(cls, ValueError), cls
-    warned = (errors.ConfigWarning,)
+    warned = (errors.ConfigWarning, errors.ModelWarning)  # tolerated, not errors
     for cls in warned:
         assert issubclass(cls, UserWarning) and not issubclass(cls, errors.GzmpError), cls
     everything = (*caller, *faults, *warned, errors.GzmpError)
