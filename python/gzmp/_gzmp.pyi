@@ -20,6 +20,7 @@ __all__ = [
     "_panic_for_tests",
     "controller_defaults",
     "predict_momentum",
+    "resolve_path",
     "support_polygon",
     "walk",
 ]
@@ -657,6 +658,11 @@ def controller_defaults() -> dict[str, Any]:
     ``swing_weight``, ``base_weight``, ``posture_weight`` (every joint), ``upper_body_weight``
     (the joints off the legs), ``contact_damping`` [1/s] and ``regularization``. The soles
     and the base are the robot's."""
+
+def resolve_path(filename: str, package_dirs: list[str] | None = None) -> str:
+    """``filename`` resolved as the URDF loader resolves meshes: ``package://NAME/…`` through
+    ``package_dirs`` then ``ROS_PACKAGE_PATH``, ``file://`` and plain paths as they are;
+    ``InvalidArgumentError`` says where it looked."""
 
 def support_polygon(soles: ArrayLike, sole_size: tuple[float, float]) -> NDArray[np.float64]:
     """The convex hull (V, 2) [m], counter-clockwise, of the sole boxes ``soles`` (K, 3)

@@ -188,13 +188,24 @@ impl Robot {
             }
             locked.push((name.clone(), joint_value(&q, b.kind, b.idx_q)));
         }
-        if !locked.is_empty() {
-            return Err(invalid!(
-                "locked_joints is not supported by this build yet (a reduced model is needed)"
-            ));
-        }
-        let mut model = model.clone();
-        let posture = q;
+        // Lock: the reduced model, and the posture of the joints left.
+        let (mut model, posture) = if locked.is_empty() {
+            (model.clone(), q)
+        } else {
+            let names: Vec<&str> = locked.iter().map(|(n, _)| n.as_str()).collect();
+            let reduced = crate::dynamics::reduce::reduced(model, &names, &q)?;
+            let mut q_reduced = neutral(&reduced);
+            for b in reduced
+                .bodies
+                .iter()
+                .filter(|b| b.kind != JointKind::FreeFlyer)
+            {
+                let full = &model.bodies[joint(&b.joint_name, "posture")?];
+                let value = joint_value(&q, full.kind, full.idx_q);
+                set_joint(&mut q_reduced, b.kind, b.idx_q, value);
+            }
+            (reduced, q_reduced)
+        };
 
         // Soles: the named frames, or new frames at their centres.
         let names = [&d.left_foot, &d.right_foot];
@@ -471,6 +482,43 @@ mod tests {
         let base = &model.frames[model.frame_index("l_sole").unwrap()];
         assert!(
             (f.placement.trans - base.placement.trans - V3::new(0.01, 0.0, 0.0)).norm() < 1e-12
+        );
+    }
+
+    #[test]
+    fn locked_joints_leave_a_smaller_model_at_the_posture() {
+        let model = biped();
+        let d = RobotDescription {
+            posture: vec![
+                ("l_hip_pitch".into(), -0.25),
+                ("l_knee".into(), 0.5),
+                ("l_ankle_pitch".into(), -0.25),
+                ("r_hip_pitch".into(), -0.2),
+                ("r_knee".into(), 0.4),
+                ("r_ankle_pitch".into(), -0.2),
+            ],
+            locked_joints: vec!["l_hip_yaw".into(), "r_hip_yaw".into(), "l_knee".into()],
+            ..description()
+        };
+        let robot = Robot::new(&model, &d).unwrap();
+        assert_eq!(robot.model.nv, model.nv - 3);
+        assert_eq!(robot.locked.len(), 3);
+        assert_eq!(robot.locked[2], ("l_knee".to_string(), 0.5));
+        assert!(robot.model.bodies.iter().all(|b| b.joint_name != "l_knee"));
+        assert!((robot.mass() - model.mass()).abs() < 1e-12);
+        let r_knee = robot
+            .model
+            .bodies
+            .iter()
+            .find(|b| b.joint_name == "r_knee")
+            .unwrap();
+        assert_eq!(robot.posture[r_knee.idx_q], 0.4);
+        // The locked knee bends the left leg: the COM moves back relative to unlocked.
+        assert!(
+            robot.nominal_com_height
+                < Robot::new(&model, &description())
+                    .unwrap()
+                    .nominal_com_height
         );
     }
 

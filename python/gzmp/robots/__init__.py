@@ -243,10 +243,9 @@ def example_robot_data() -> pathlib.Path | None:
 
 
 def package_dirs(extra: tuple[str, ...] | list[str] = ()) -> list[str]:
-    """Where ``package://`` paths are looked for: ``extra``, ``ROS_PACKAGE_PATH``, and
-    example-robot-data's share folder when installed."""
+    """Where ``package://`` paths are looked for: ``extra``, and example-robot-data's share
+    folder when installed (the loader adds ``ROS_PACKAGE_PATH``)."""
     dirs = [str(d) for d in extra]
-    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
     erd = example_robot_data()
     if erd is not None:
         dirs.append(str(erd))
@@ -254,27 +253,18 @@ def package_dirs(extra: tuple[str, ...] | list[str] = ()) -> list[str]:
 
 
 def resolve_path(path: str, dirs: tuple[str, ...] | list[str] = ()) -> pathlib.Path:
-    """A file path, or a ``package://NAME/rest`` URI looked up as ``DIR/NAME/rest`` in
-    :func:`package_dirs` (``dirs`` first)."""
-    if not path.startswith("package://"):
-        return pathlib.Path(path)
-    rest = path[len("package://") :]
-    searched = package_dirs(dirs)
-    for d in searched:
-        candidate = pathlib.Path(d) / rest
-        if candidate.is_file():
-            return candidate
-    raise InvalidArgumentError(
-        f"{path}: not found in the package directories {searched} (give package_dirs, set "
-        f"ROS_PACKAGE_PATH, or install example-robot-data for its robots)"
-    )
+    """A file path, or a ``package://NAME/rest`` URI resolved as the URDF loader resolves
+    meshes, through :func:`package_dirs` (``dirs`` first)."""
+    from gzmp._gzmp import resolve_path as resolve
+
+    return pathlib.Path(resolve(path, package_dirs(dirs)))
 
 
 @functools.lru_cache(maxsize=16)
 def _load_model(urdf: str, dirs: tuple[str, ...]) -> Model:
     from gzmp._gzmp import Model
 
-    return Model.from_urdf(urdf)
+    return Model.from_urdf(urdf, package_dirs=package_dirs(dirs))
 
 
 @functools.lru_cache(maxsize=16)

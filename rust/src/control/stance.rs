@@ -237,19 +237,24 @@ impl StanceSolver {
         }
     }
 
-    fn at_limits(model: &Model, q: &[f64]) -> Vec<String> {
+    /// The joints the solve pushed to a limit (at a limit and away from their posture).
+    fn at_limits(&self, model: &Model, q: &[f64]) -> Vec<String> {
         model
             .bodies
             .iter()
             .filter(|b| {
+                let x = q[b.idx_q];
                 matches!(b.kind, JointKind::Revolute { .. })
-                    && (q[b.idx_q] <= b.lower + 1e-9 || q[b.idx_q] >= b.upper - 1e-9)
+                    && (x <= b.lower + 1e-9 || x >= b.upper - 1e-9)
+                    && (x - self.posture[b.idx_q]).abs() > 1e-9
             })
             .map(|b| b.joint_name.clone())
             .collect()
     }
 
-    /// Solves for `q` (nq; in: the starting guess, checked; out: the solution).
+    /// Solves for `q` (nq; in: the starting guess, checked; out: the solution). The posture
+    /// term runs for the first half of `max_iterations`; then plain task steps finish the
+    /// solve, so that it converges (quadratically) whenever the tasks can be met.
     pub fn solve(
         &mut self,
         model: &Model,
@@ -259,12 +264,17 @@ impl StanceSolver {
         max_iterations: usize,
     ) -> std::result::Result<StanceSolution, StanceFailure> {
         let nv = model.nv;
+        let posture_budget = if nv > TASK_ROWS {
+            max_iterations / 2
+        } else {
+            0
+        };
         Self::clamp(model, q);
-        let mut task_met_at = None;
+        let mut norm = f64::INFINITY;
         for it in 0..=max_iterations {
             placements(model, &mut self.data, q);
             self.residual(model, target);
-            let norm = self.r.amax();
+            norm = self.r.amax();
             if !norm.is_finite() {
                 return Err(StanceFailure {
                     residual: norm,
@@ -272,8 +282,12 @@ impl StanceSolver {
                     iterations: it,
                 });
             }
-            if norm <= tolerance && task_met_at.is_none() {
-                task_met_at = Some(it);
+            let with_posture = it < posture_budget;
+            if norm <= tolerance && !with_posture {
+                return Ok(StanceSolution {
+                    iterations: it,
+                    residual: norm,
+                });
             }
             if it == max_iterations {
                 break;
@@ -288,7 +302,7 @@ impl StanceSolver {
             let Some(chol) = self.normal.clone().cholesky() else {
                 return Err(StanceFailure {
                     residual: norm,
-                    at_limits: Self::at_limits(model, q),
+                    at_limits: self.at_limits(model, q),
                     iterations: it,
                 });
             };
@@ -297,28 +311,24 @@ impl StanceSolver {
             self.rhs.neg_mut();
             chol.solve_mut(&mut self.rhs);
             self.step.gemv(1.0, &self.jac.transpose(), &self.rhs, 0.0);
-            // Posture error on the joints, projected on the tasks' null space: e − Q Qᵀ e with
-            // Q an orthonormal basis of a space holding the rows of J (QR of Jᵀ), so that the
-            // posture never pulls on the tasks (exactly 0 for a square, regular J).
-            difference(model, q, &self.posture, self.posture_error.as_mut_slice());
-            self.posture_error.rows_mut(0, 6).fill(0.0);
-            let posture_step = if nv > TASK_ROWS {
+            if with_posture {
+                // Posture error on the joints, projected on the tasks' null space: e − Q Qᵀ e
+                // with Q an orthonormal basis of a space holding the rows of J (QR of Jᵀ), so
+                // that the posture never pulls on the tasks.
+                difference(model, q, &self.posture, self.posture_error.as_mut_slice());
+                self.posture_error.rows_mut(0, 6).fill(0.0);
                 let basis = self.jac.transpose().qr().q();
                 self.projected
                     .gemv(1.0, &basis.transpose(), &self.posture_error, 0.0);
                 self.posture_error.gemv(-1.0, &basis, &self.projected, 1.0);
-                self.posture_error.amax()
-            } else {
-                self.posture_error.fill(0.0);
-                0.0
-            };
-            if norm <= tolerance && posture_step <= POSTURE_TOLERANCE {
-                return Ok(StanceSolution {
-                    iterations: it,
-                    residual: norm,
-                });
+                if norm <= tolerance && self.posture_error.amax() <= POSTURE_TOLERANCE {
+                    return Ok(StanceSolution {
+                        iterations: it,
+                        residual: norm,
+                    });
+                }
+                self.step += &self.posture_error;
             }
-            self.step += &self.posture_error;
             let largest = self.step.amax();
             if largest > MAX_STEP {
                 self.step *= MAX_STEP / largest;
@@ -327,19 +337,9 @@ impl StanceSolver {
             q.copy_from_slice(&self.next);
             Self::clamp(model, q);
         }
-        let _ = nv;
-        let norm = self.r.amax();
-        if norm <= tolerance {
-            // The tasks are met; the posture term has not fully settled (it converges only
-            // linearly where the null space is curved): accept.
-            return Ok(StanceSolution {
-                iterations: max_iterations,
-                residual: norm,
-            });
-        }
         Err(StanceFailure {
             residual: norm,
-            at_limits: Self::at_limits(model, q),
+            at_limits: self.at_limits(model, q),
             iterations: max_iterations,
         })
     }

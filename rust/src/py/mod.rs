@@ -24,6 +24,7 @@ fn _gzmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<trajectory::PyPatternSample>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<robot::PyRobot>()?;
+    m.add_function(wrap_pyfunction!(robot::py_resolve_path, m)?)?;
     m.add_class::<simulator::PySimulator>()?;
     m.add_function(wrap_pyfunction!(prediction::py_predict_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_walk, m)?)?;

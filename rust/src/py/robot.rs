@@ -55,6 +55,21 @@ fn sole_offsets(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<[V3;
     }
 }
 
+/// Resolves a file name as the URDF loader resolves meshes: `package://NAME/…` through
+/// `package_dirs`, then `ROS_PACKAGE_PATH`; `file://` and plain paths as they are. Raises
+/// `InvalidArgumentError` saying where it looked.
+#[pyfunction(name = "resolve_path")]
+#[pyo3(signature = (filename, package_dirs = None))]
+pub fn py_resolve_path(
+    py: Python<'_>,
+    filename: &str,
+    package_dirs: Option<Vec<std::path::PathBuf>>,
+) -> PyResult<std::path::PathBuf> {
+    let dirs = crate::dynamics::urdf::mesh::package_dirs(&package_dirs.unwrap_or_default());
+    crate::dynamics::urdf::mesh::resolve(filename, None, &dirs)
+        .map_err(|why| invalid(py, format!("{filename}: {why}")))
+}
+
 #[pymethods]
 impl PyRobot {
     /// Resolves the names on `model` (a floating-base gzmp.Model); see `gzmp._gzmp.pyi`.
