@@ -80,7 +80,7 @@ def test_not_converged_names_max_passes() -> None:
 def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
     model = gzmp.models.biped12()
     q0 = walking.run("table_cart", n_steps=1)[0]["q"][0]
-    sim = gzmp.Simulator(model)
+    sim = gzmp.Simulator(model, effort_limit="ignore")  # 1e9 N·m is beyond every limit
     sim.reset(q0)
     with pytest.raises(errors.SimulationDivergedError, match=r"at step 1, t = 0\.0010 s"):
         sim.step(np.full(12, 1e9))

@@ -29,6 +29,7 @@ DT = 1e-3
 G = 9.81
 GRAVITY = np.array([0.0, 0.0, -G])
 KP, KD = 200.0, 5.0
+FEET = ["l_foot", "r_foot"]  # the links whose URDF collision boxes are the feet
 STAND_Z = 0.4355992681111613 - 1e-4  # soles 0.1 mm above the ground
 HIP_ROLL = (1, 7)  # tau / joint indices (q index − 7)
 ANKLE_ROLL = (5, 11)
@@ -69,6 +70,7 @@ def pd(q_ref: np.ndarray):
 
 
 def standing_sim(model: gzmp.Model, **kwargs) -> gzmp.Simulator:
+    kwargs.setdefault("feet", FEET)
     sim = gzmp.Simulator(model, dt=DT, **kwargs)
     sim.reset(standing_q(model))
     return sim
@@ -157,7 +159,7 @@ def standing(model):
 
 def test_reset_reads_back_the_standing_state(model):
     q0 = standing_q(model)
-    sim = gzmp.Simulator(model, dt=DT)
+    sim = gzmp.Simulator(model, dt=DT, feet=FEET)
     sim.reset(q0)
     np.testing.assert_allclose(sim.q, q0, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sim.v, np.zeros(model.nv), rtol=0, atol=1e-12)
@@ -670,13 +672,27 @@ def test_fixed_base_model_is_refused():
         gzmp.Simulator(fixed)
 
 
-def test_model_without_feet_is_refused():
+def test_feet_are_only_what_is_given():
+    """No foot is guessed from link names: without ``feet`` there is no per-foot report (the
+    total contact and the ZMP are still measured); a named foot without a usable shape, or an
+    unknown sole frame, is refused naming it."""
     blob = gzmp.Model.from_urdf_string(NO_FEET_URDF)
-    with pytest.raises(gzmp.InvalidModelError, match="feet"):
-        gzmp.Simulator(blob)
-    # naming the feet explicitly makes it usable
+    sim = gzmp.Simulator(blob)
+    assert sim.feet == [] and sim.contacts == {}
+    assert gzmp.Simulator(gzmp.models.biped12()).feet == []
     sim = gzmp.Simulator(blob, feet=["paw"])
     assert sim.feet == ["paw"]
+    with pytest.raises(gzmp.InvalidArgumentError, match="body"):
+        gzmp.Simulator(blob, feet=["body", "paw", "body"])
+    no_shape = NO_FEET_URDF.replace(
+        '<collision><origin xyz="0 0 -0.2"/><geometry><box size="0.1 0.05 0.02"/></geometry>'
+        "</collision>",
+        "",
+    )
+    with pytest.raises(gzmp.InvalidArgumentError, match=r"paw.*sole"):
+        gzmp.Simulator(gzmp.Model.from_urdf_string(no_shape), feet=["paw"])
+    with pytest.raises(gzmp.InvalidArgumentError, match="nose"):
+        gzmp.Simulator(blob, feet=[{"frame": "nose", "size": [0.1, 0.05]}])
 
 
 def test_blow_up_stops_with_an_error_naming_the_step(model):

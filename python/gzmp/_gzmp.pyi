@@ -1,8 +1,8 @@
 """Type stubs of the compiled core ``gzmp._gzmp`` (checked by ``stubtest``)."""
 
 import os
-from collections.abc import Callable
-from typing import Any, Final, final
+from collections.abc import Callable, Sequence
+from typing import Any, Final, Literal, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -427,14 +427,37 @@ class Model:
         """Classical acceleration of a frame (spatial acceleration plus ω × v in its linear
         part); with a = 0 this is J̇ v, (6,)."""
 
+class _SoleRequired(TypedDict):
+    frame: str
+    size: ArrayLike
+
+class _Sole(_SoleRequired, total=False):
+    """A box sole for ``Simulator(feet=[...])`` (a dict): its bottom-face centre at
+    ``offset`` (3,) [m] (default 0) in the link or frame ``frame``, axes those of the frame,
+    ``size`` = [length (x), width (y)] or [length, width, height (z, default 0.02)] [m]."""
+
+    offset: ArrayLike
+
 @final
 class Simulator:
     """A rapier3d-f64 simulation of a floating-base model on flat ground.
 
-    One reduced-coordinate multibody with a free root, the URDF collision shapes (zero
-    density: masses come from the model), a ground half-space, Coulomb friction. Joint
-    torques go in as generalized forces; q, v come out in gzmp's (Pinocchio's) convention;
-    the contacts and the measured ZMP come from the solver's contact impulses.
+    One reduced-coordinate multibody with a free root, colliders with zero density (masses
+    come from the model), a ground half-space, Coulomb friction; self-contacts are off.
+    Joint torques go in as generalized forces, optionally with a joint PD solved implicitly
+    inside the step (stable at any gain, like MuJoCo's position actuators); q, v come out in
+    gzmp's (Pinocchio's) convention; the contacts and the measured ZMP come from the solver's
+    contact impulses.
+
+    ``feet`` lists the feet reported in ``contacts``, in that order: a link name (its URDF
+    collision shapes) or a sole box (a dict, ``_Sole``), which replaces the URDF shapes of the
+    body its frame is on. Without ``feet`` nothing is reported per foot (the total contact and the
+    ZMP still are); no foot is guessed from link names. ``collisions``: ``"all"`` — every
+    other URDF collision shape collides with the ground — or ``"none"`` (only the feet; the
+    fast choice for walks). ``armature``: rotor inertia reflected on each joint, a scalar or
+    (n_joints,) [kg·m²]. ``effort_limit``: what a step does with a joint torque beyond the
+    URDF effort limit (``Model.effort_limits``): ``"clamp"`` it (counted in
+    ``clamp_counts``), raise an ``"error"``, or ``"ignore"`` the limit.
     """
 
     def __new__(
@@ -448,14 +471,29 @@ class Simulator:
         contact_frequency: float = 30.0,
         contact_damping_ratio: float = 10.0,
         gravity: ArrayLike | None = None,
-        feet: list[str] | None = None,
-        armature: float = 0.0,
+        feet: Sequence[str | _Sole] | None = None,
+        collisions: Literal["all", "none"] = "all",
+        armature: ArrayLike | None = None,
+        effort_limit: Literal["clamp", "error", "ignore"] = "clamp",
         ground: bool = True,
     ) -> Simulator: ...
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
         """Sets the state (q normalized by the unit-norm rule; v = 0 by default); time 0."""
-    def step(self, tau: ArrayLike) -> None:
-        """One step with joint torques (n_joints,) in ``joint_names`` order [N·m]."""
+    def step(
+        self,
+        tau: ArrayLike | None = None,
+        q_target: ArrayLike | None = None,
+        v_target: ArrayLike | None = None,
+        kp: ArrayLike | None = None,
+        kd: ArrayLike | None = None,
+    ) -> None:
+        """One step with joint torques ``tau`` (n_joints,) in ``joint_names`` order [N·m]
+        (default 0) plus the joint PD kp (q_target − q) + kd (v_target − v), its spring and
+        damper solved inside the step (backward Euler with the dynamics and the contacts), so
+        any kp, kd ≥ 0 is stable. ``kp``, ``kd``: scalars or (n_joints,); ``q_target`` is
+        needed when kp > 0; ``v_target`` defaults to 0. A joint whose torque estimate at the
+        start of the step exceeds its effort limit gets ± the limit for that step (no spring or
+        damper) under ``effort_limit="clamp"``."""
     @property
     def q(self) -> _F64:
         """Configuration (nq,)."""
@@ -473,10 +511,21 @@ class Simulator:
         """Time step [s]."""
     @property
     def feet(self) -> list[str]:
-        """Foot links, the keys of ``contacts``."""
+        """The feet's names (a link's, or a sole's frame), the keys of ``contacts``."""
     @property
     def joint_names(self) -> list[str]:
         """Actuated joints, the order of ``tau``."""
+    @property
+    def applied_torque(self) -> _F64:
+        """The joint torques that acted during the last step, PD and effort clamping included,
+        (n_joints,) [N·m]: exact with 1 solver iteration; with more, the PD part interpolates
+        the states inside the step linearly. Zeros before the first step."""
+    @property
+    def clamped(self) -> NDArray[np.bool_]:
+        """Joints clamped to their effort limit in the last step, (n_joints,)."""
+    @property
+    def clamp_counts(self) -> NDArray[np.uint64]:
+        """Steps in which each joint was clamped since the last reset, (n_joints,)."""
     @property
     def contacts(self) -> dict[str, dict[str, Any]]:
         """Per foot: ``force`` (3,) [N] on the robot, ``moment`` (3,) [N·m] about the CoP,
@@ -515,11 +564,15 @@ class Simulator:
     def clear_disturbances(self) -> None:
         """Removes every push and the random disturbance."""
     def run(
-        self, controller: Callable[[float, _F64, _F64], ArrayLike], duration: float
+        self,
+        controller: Callable[[float, _F64, _F64], ArrayLike | dict[str, ArrayLike]],
+        duration: float,
     ) -> dict[str, NDArray[Any]]:
-        """Calls ``controller(t, q, v) -> tau`` every step for ``duration`` [s]; returns the
-        log: time, q, v, tau, zmp, total_force, foot_force, foot_cop, in_contact,
-        external_force (one row per step, the state after it)."""
+        """Calls ``controller(t, q, v)`` every step for ``duration`` [s]; it returns tau, or a
+        dict of ``step``'s arguments (``tau``, ``q_target``, ``v_target``, ``kp``, ``kd``).
+        Returns the log: time, q, v, tau (what acted: ``applied_torque``), clamped, zmp,
+        total_force, foot_force, foot_cop, in_contact, external_force (one row per step, the
+        state after it)."""
 
 def predict_momentum(
     model: Model,

@@ -209,7 +209,13 @@ def run_experiment(
     controller = dict(exp.controller)
     if not exp.track_ham:
         controller.setdefault("ham_weight", 0.0)
-    sim = Simulator(model, dt=exp.sim_dt, iterations=exp.sim_iterations)
+    sim = Simulator(
+        model,
+        dt=exp.sim_dt,
+        iterations=exp.sim_iterations,
+        feet=["l_foot", "r_foot"],
+        collisions="none",
+    )
     if exp.push:
         sim.apply_force(
             "pelvis", [exp.push * np.cos(exp.push_angle), exp.push * np.sin(exp.push_angle), 0.0],

@@ -4,14 +4,17 @@ use std::sync::{Mutex, MutexGuard};
 
 use numpy::PyArrayMethods;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyString};
 
 use super::arrays::{shape_str, to_array, to_vector};
-use super::errors::{guarded, guarded_detached, invalid, to_py};
+use super::errors::{guarded, guarded_detached, invalid};
 use super::generator::array;
 use super::model::PyModel;
 use crate::dynamics::spatial::V3;
-use crate::sim::{ContactWrench, Push, RandomDisturbance, SimSettings, Simulator};
+use crate::sim::{
+    Collisions, ContactWrench, EffortLimit, Foot, JointPd, JointValues, Push, RandomDisturbance,
+    SimSettings, Simulator, Sole,
+};
 
 /// A physics simulation (rapier3d-f64, reduced-coordinate multibody, contacts with friction)
 /// of a floating-base model on flat ground, read and written in gzmp's q / v convention.
@@ -26,6 +29,191 @@ pub struct PySimulator {
 fn vec3(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<V3> {
     let v = to_vector(py, obj, name, 3)?;
     Ok(V3::new(v[0], v[1], v[2]))
+}
+
+/// One foot of the `feet` argument: a link name (its URDF collision shapes) or a sole box
+/// `{"frame": str, "size": (3,) or (2,), "offset": (3,)}`.
+fn to_foot(py: Python<'_>, item: &Bound<'_, PyAny>, k: usize) -> PyResult<Foot> {
+    if let Ok(link) = item.cast::<PyString>() {
+        return Ok(Foot::Link(link.to_string()));
+    }
+    let Ok(d) = item.cast::<PyDict>() else {
+        return Err(invalid(
+            py,
+            format!(
+                "feet[{k}] must be a link name or a sole {{\"frame\", \"size\", \"offset\"}}, \
+                 got {}",
+                item.get_type().name()?
+            ),
+        ));
+    };
+    for key in d.keys() {
+        let key: String = key.extract().unwrap_or_default();
+        if !matches!(key.as_str(), "frame" | "size" | "offset") {
+            return Err(invalid(
+                py,
+                format!("feet[{k}]: unknown sole key {key:?} (frame, size, offset)"),
+            ));
+        }
+    }
+    let frame: String = d
+        .get_item("frame")?
+        .ok_or_else(|| invalid(py, format!("feet[{k}]: a sole needs a \"frame\"")))?
+        .extract()
+        .map_err(|_| invalid(py, format!("feet[{k}]: \"frame\" must be a string")))?;
+    let size = d
+        .get_item("size")?
+        .ok_or_else(|| invalid(py, format!("feet[{k}]: a sole needs a \"size\"")))?;
+    let size = to_array(py, &size, &format!("feet[{k}] size"))?;
+    let size = match size.data.as_slice() {
+        [l, w] if size.shape == [2] => [*l, *w, DEFAULT_SOLE_HEIGHT],
+        [l, w, h] if size.shape == [3] => [*l, *w, *h],
+        _ => {
+            return Err(invalid(
+                py,
+                format!(
+                    "feet[{k}] size must be [length, width] or [length, width, height] [m], \
+                     got shape {}",
+                    shape_str(&size.shape)
+                ),
+            ))
+        }
+    };
+    let offset = match d.get_item("offset")?.filter(|o| !o.is_none()) {
+        Some(o) => {
+            let v = to_vector(py, &o, &format!("feet[{k}] offset"), 3)?;
+            [v[0], v[1], v[2]]
+        }
+        None => [0.0; 3],
+    };
+    Ok(Foot::Sole(Sole {
+        frame,
+        offset,
+        size,
+    }))
+}
+
+/// Height of a sole box given as [length, width] [m].
+const DEFAULT_SOLE_HEIGHT: f64 = 0.02;
+
+/// A per-joint gain or setting: a scalar or (n_joints,).
+fn to_joint_values(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    nj: usize,
+) -> PyResult<Vec<f64>> {
+    let a = to_array(py, obj, name)?;
+    if !(a.shape.is_empty() || a.shape == [nj]) {
+        return Err(invalid(
+            py,
+            format!(
+                "{name} must be a number or have shape ({nj},), got {}",
+                shape_str(&a.shape)
+            ),
+        ));
+    }
+    Ok(a.data)
+}
+
+/// An optional argument, `None` also when it is Python's None.
+fn given<'py>(o: Option<&Bound<'py, PyAny>>) -> Option<Bound<'py, PyAny>> {
+    o.filter(|o| !o.is_none()).cloned()
+}
+
+/// The arguments of one step, converted.
+struct StepInput {
+    tau: Vec<f64>,
+    q_target: Option<Vec<f64>>,
+    v_target: Option<Vec<f64>>,
+    kp: Vec<f64>,
+    kd: Vec<f64>,
+}
+
+impl StepInput {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        tau: Option<&Bound<'_, PyAny>>,
+        q_target: Option<&Bound<'_, PyAny>>,
+        v_target: Option<&Bound<'_, PyAny>>,
+        kp: Option<&Bound<'_, PyAny>>,
+        kd: Option<&Bound<'_, PyAny>>,
+        nj: usize,
+        who: &str,
+    ) -> PyResult<Self> {
+        let tau = match given(tau) {
+            Some(t) => {
+                let name = format!("{who}tau");
+                let a = to_array(py, &t, &name)?;
+                if a.shape != [nj] {
+                    return Err(invalid(
+                        py,
+                        format!(
+                            "{name} must have shape ({nj},), got {}",
+                            shape_str(&a.shape)
+                        ),
+                    ));
+                }
+                a.data
+            }
+            None => vec![0.0; nj],
+        };
+        let target = |o: Option<&Bound<'_, PyAny>>, name: &str| -> PyResult<Option<Vec<f64>>> {
+            given(o)
+                .map(|t| to_vector(py, &t, &format!("{who}{name}"), nj))
+                .transpose()
+        };
+        let gain = |o: Option<&Bound<'_, PyAny>>, name: &str| -> PyResult<Vec<f64>> {
+            Ok(match given(o) {
+                Some(k) => to_joint_values(py, &k, &format!("{who}{name}"), nj)?,
+                None => Vec::new(),
+            })
+        };
+        Ok(Self {
+            tau,
+            q_target: target(q_target, "q_target")?,
+            v_target: target(v_target, "v_target")?,
+            kp: gain(kp, "kp")?,
+            kd: gain(kd, "kd")?,
+        })
+    }
+
+    /// From a controller's dict of `step` arguments.
+    fn from_dict(py: Python<'_>, d: &Bound<'_, PyDict>, nj: usize) -> PyResult<Self> {
+        for key in d.keys() {
+            let key: String = key.extract().unwrap_or_default();
+            if !matches!(key.as_str(), "tau" | "q_target" | "v_target" | "kp" | "kd") {
+                return Err(invalid(
+                    py,
+                    format!(
+                        "the controller returned an unknown key {key:?} (tau, q_target, \
+                         v_target, kp, kd)"
+                    ),
+                ));
+            }
+        }
+        let get = |k: &str| d.get_item(k);
+        Self::new(
+            py,
+            get("tau")?.as_ref(),
+            get("q_target")?.as_ref(),
+            get("v_target")?.as_ref(),
+            get("kp")?.as_ref(),
+            get("kd")?.as_ref(),
+            nj,
+            "the controller's ",
+        )
+    }
+
+    fn pd(&self) -> JointPd<'_> {
+        JointPd {
+            q_target: self.q_target.as_deref(),
+            v_target: self.v_target.as_deref(),
+            kp: &self.kp,
+            kd: &self.kd,
+        }
+    }
 }
 
 fn wrench_dict<'py>(py: Python<'py>, w: &ContactWrench) -> PyResult<Bound<'py, PyDict>> {
@@ -77,12 +265,17 @@ impl PySimulator {
 
 #[pymethods]
 impl PySimulator {
-    /// Builds the simulation of `model` (floating base). `feet`: links whose collision
-    /// shapes are reported per foot (default: every link whose name ends in "foot").
+    /// Builds the simulation of `model` (floating base). `feet`: the feet reported per foot,
+    /// in this order, each a link name (its URDF collision shapes) or a sole box
+    /// `{"frame", "size", "offset"}` (default: none, only the total contact is measured).
+    /// `collisions`: "all" (every other URDF shape collides with the ground) or "none".
+    /// `armature`: rotor inertia per joint (scalar or (n_joints,)). `effort_limit`: "clamp",
+    /// "error" or "ignore" (torques beyond the URDF effort limits).
     #[new]
     #[pyo3(signature = (model, *, dt = 1e-3, iterations = 4, friction = 1.0, restitution = 0.0,
                         contact_frequency = 30.0, contact_damping_ratio = 10.0, gravity = None,
-                        feet = None, armature = 0.0, ground = true))]
+                        feet = None, collisions = "all", armature = None, effort_limit = "clamp",
+                        ground = true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -94,43 +287,70 @@ impl PySimulator {
         contact_frequency: f64,
         contact_damping_ratio: f64,
         gravity: Option<&Bound<'_, PyAny>>,
-        feet: Option<Vec<String>>,
-        armature: f64,
+        feet: Option<&Bound<'_, PyAny>>,
+        collisions: &str,
+        armature: Option<&Bound<'_, PyAny>>,
+        effort_limit: &str,
         ground: bool,
     ) -> PyResult<Self> {
         let m = model.inner().clone();
+        let nj = m.bodies.len() - 1;
         let gravity = match gravity.filter(|g| !g.is_none()) {
             Some(g) => vec3(py, g, "gravity")?,
             None => m.gravity,
         };
-        let links_with_shapes: Vec<String> = m.collisions.iter().map(|c| c.link.clone()).collect();
-        let feet = match feet {
+        let feet = match feet.filter(|f| !f.is_none()) {
+            None => Vec::new(),
             Some(f) => {
-                let mut seen = std::collections::HashSet::new();
-                if let Some(d) = f.iter().find(|x| !seen.insert(x.as_str())) {
-                    return Err(invalid(py, format!("feet lists {d:?} twice")));
-                }
-                f
-            }
-            None => {
-                let mut f: Vec<String> = links_with_shapes
-                    .iter()
-                    .filter(|l| l.ends_with("foot"))
-                    .cloned()
-                    .collect();
-                f.dedup();
-                if f.is_empty() {
-                    return Err(to_py(
+                if f.is_instance_of::<PyString>() || f.is_instance_of::<PyDict>() {
+                    return Err(invalid(
                         py,
-                        crate::Error::InvalidModel(format!(
-                            "the model has no feet: no link with a collision shape ends in \"foot\" \
-                             (links with shapes: {links_with_shapes:?}); name them with feet=[...]"
-                        )),
+                        "feet must be a list (of link names or soles), not one foot".into(),
                     ));
                 }
-                f
+                let items = f
+                    .try_iter()
+                    .map_err(|_| invalid(py, "feet must be a list".into()))?;
+                let mut out = Vec::new();
+                for (k, item) in items.enumerate() {
+                    out.push(to_foot(py, &item?, k)?);
+                }
+                out
             }
         };
+        let collisions = match collisions {
+            "all" => Collisions::All,
+            "none" => Collisions::None,
+            other => {
+                return Err(invalid(
+                    py,
+                    format!("collisions must be \"all\" or \"none\", got {other:?}"),
+                ))
+            }
+        };
+        let effort_limit =
+            match effort_limit {
+                "clamp" => EffortLimit::Clamp,
+                "error" => EffortLimit::Error,
+                "ignore" => EffortLimit::Ignore,
+                other => return Err(invalid(
+                    py,
+                    format!(
+                        "effort_limit must be \"clamp\", \"error\" or \"ignore\", got {other:?}"
+                    ),
+                )),
+            };
+        let armature = match armature.filter(|a| !a.is_none()) {
+            None => JointValues::Uniform(0.0),
+            Some(a) => {
+                let values = to_joint_values(py, a, "armature", nj)?;
+                match values.as_slice() {
+                    [v] if values.len() == 1 && nj != 1 => JointValues::Uniform(*v),
+                    _ => JointValues::PerJoint(values),
+                }
+            }
+        };
+        let names: Vec<String> = feet.iter().map(|f| f.name().to_string()).collect();
         let settings = SimSettings {
             dt,
             iterations,
@@ -139,8 +359,10 @@ impl PySimulator {
             contact_frequency,
             contact_damping_ratio,
             gravity,
-            feet: feet.clone(),
+            feet,
+            collisions,
             armature,
+            effort_limit,
             ground,
         };
         let joint_names = m.joint_names();
@@ -148,7 +370,7 @@ impl PySimulator {
         let sim = guarded_detached(py, move || Simulator::new(&m, settings))?;
         Ok(Self {
             sim: Mutex::new(sim),
-            feet,
+            feet: names,
             joint_names,
             body_links,
         })
@@ -183,19 +405,42 @@ impl PySimulator {
         })
     }
 
-    /// One step with joint torques `tau` (n_joints,) in `joint_names` order; the GIL is
-    /// released while rapier steps.
-    fn step(&self, py: Python<'_>, tau: &Bound<'_, PyAny>) -> PyResult<()> {
-        let tau = to_array(py, tau, "tau")?;
-        if tau.shape.len() != 1 {
-            return Err(invalid(
-                py,
-                format!("tau must be 1-D, got shape {}", shape_str(&tau.shape)),
-            ));
+    /// One step with joint torques `tau` (n_joints,) in `joint_names` order (default 0) plus,
+    /// when given, the joint PD kp (q_target − q) + kd (v_target − v) solved implicitly inside
+    /// the step (gains: scalars or (n_joints,)); the GIL is released while rapier steps.
+    #[pyo3(signature = (tau = None, q_target = None, v_target = None, kp = None, kd = None))]
+    fn step(
+        &self,
+        py: Python<'_>,
+        tau: Option<&Bound<'_, PyAny>>,
+        q_target: Option<&Bound<'_, PyAny>>,
+        v_target: Option<&Bound<'_, PyAny>>,
+        kp: Option<&Bound<'_, PyAny>>,
+        kd: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let nj = self.joint_names.len();
+        if let Some(t) = tau.filter(|t| !t.is_none()) {
+            let a = to_array(py, t, "tau")?;
+            if a.shape.len() != 1 {
+                return Err(invalid(
+                    py,
+                    format!("tau must be 1-D, got shape {}", shape_str(&a.shape)),
+                ));
+            }
+            if a.shape != [nj] {
+                return Err(invalid(
+                    py,
+                    format!(
+                        "tau must have one entry per joint ({nj}), got {}",
+                        a.shape[0]
+                    ),
+                ));
+            }
         }
+        let input = StepInput::new(py, tau, q_target, v_target, kp, kd, nj, "")?;
         let mut sim = self.lock(py);
         let sim: &mut Simulator = &mut sim;
-        guarded_detached(py, || sim.step(&tau.data))
+        guarded_detached(py, || sim.step_pd(&input.tau, &input.pd()))
     }
 
     /// Configuration q (nq,) in gzmp's convention.
@@ -225,7 +470,7 @@ impl PySimulator {
     fn dt(&self, py: Python<'_>) -> f64 {
         self.lock(py).settings().dt
     }
-    /// Foot links, in the order of `contacts`.
+    /// The feet's names (a link's, or a sole's frame), in the order of `contacts`.
     #[getter]
     fn feet<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         PyList::new(py, &self.feet)
@@ -234,6 +479,27 @@ impl PySimulator {
     #[getter]
     fn joint_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         PyList::new(py, &self.joint_names)
+    }
+    /// The joint torques that acted during the last step, PD and effort clamping included,
+    /// (n_joints,) [N·m or N]; zeros before the first step.
+    #[getter]
+    fn applied_torque<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let sim = self.lock(py);
+        let tau = sim.applied_torque();
+        array(py, tau, &[tau.len()])
+    }
+    /// Which joints were clamped to their URDF effort limit in the last step, (n_joints,) bool.
+    #[getter]
+    fn clamped<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let sim = self.lock(py);
+        Ok(numpy::PyArray1::from_slice(py, sim.clamped()).into_any())
+    }
+    /// Steps in which each joint was clamped to its effort limit since the last reset,
+    /// (n_joints,) int.
+    #[getter]
+    fn clamp_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let sim = self.lock(py);
+        Ok(numpy::PyArray1::from_slice(py, sim.clamp_counts()).into_any())
     }
     /// Contacts of the last step: {foot: {"force", "moment", "cop", "in_contact", "points"}}
     /// in the world frame (force on the robot [N], moment about the CoP [N·m], CoP [m],
@@ -334,10 +600,12 @@ impl PySimulator {
         self.lock(py).clear_disturbances();
     }
 
-    /// Runs `controller(t, q, v) -> tau` for `duration` seconds (one call per step) and
-    /// returns the log as numpy arrays: time (N,), q (N, nq), v (N, nv), tau (N, nj),
-    /// zmp (N, 3), total_force (N, 3), foot_force (N, nf, 3), foot_cop (N, nf, 3),
-    /// in_contact (N, nf), external_force (N, 3). Rows are the state *after* each step.
+    /// Runs `controller(t, q, v)` for `duration` seconds (one call per step) and returns the
+    /// log as numpy arrays: time (N,), q (N, nq), v (N, nv), tau (N, nj: the torque that acted,
+    /// `applied_torque`), clamped (N, nj), zmp (N, 3), total_force (N, 3), foot_force
+    /// (N, nf, 3), foot_cop (N, nf, 3), in_contact (N, nf), external_force (N, 3). Rows are the
+    /// state *after* each step. The controller returns tau (nj,), or a dict of `step`'s
+    /// arguments (`tau`, `q_target`, `v_target`, `kp`, `kd`).
     fn run<'py>(
         &self,
         py: Python<'py>,
@@ -377,24 +645,27 @@ impl PySimulator {
                 (sim.time(), q, v)
             };
             let out = controller.call1((t, array(py, &q, &[nq])?, array(py, &v, &[nv])?))?;
-            let tau = to_array(py, &out, "the controller's tau")?;
-            if tau.shape != [nj] {
-                return Err(invalid(
+            let input = match out.cast::<PyDict>() {
+                Ok(d) => StepInput::from_dict(py, d, nj)?,
+                Err(_) => StepInput::new(
                     py,
-                    format!(
-                        "the controller's tau must have shape ({nj},), got {}",
-                        shape_str(&tau.shape)
-                    ),
-                ));
-            }
+                    Some(&out),
+                    None,
+                    None,
+                    None,
+                    None,
+                    nj,
+                    "the controller's ",
+                )?,
+            };
             {
                 let mut guard = self.lock(py);
                 let sim: &mut Simulator = &mut guard;
-                guarded_detached(py, || sim.step(&tau.data))?;
+                guarded_detached(py, || sim.step_pd(&input.tau, &input.pd()))?;
             }
             let sim = self.lock(py);
             let (q, v) = guarded(py, || sim.state())?;
-            log.push(&sim, &q, &v, &tau.data);
+            log.push(&sim, &q, &v);
         }
         log.into_dict(py, n, nq, nv, nj, nf)
     }
@@ -418,6 +689,7 @@ struct RunLog {
     q: Vec<f64>,
     v: Vec<f64>,
     tau: Vec<f64>,
+    clamped: Vec<bool>,
     zmp: Vec<f64>,
     total_force: Vec<f64>,
     foot_force: Vec<f64>,
@@ -435,6 +707,7 @@ impl RunLog {
             q: Vec::with_capacity(n * nq),
             v: Vec::with_capacity(n * nv),
             tau: Vec::with_capacity(n * nj),
+            clamped: Vec::with_capacity(n * nj),
             zmp: Vec::with_capacity(n * 3),
             total_force: Vec::with_capacity(n * 3),
             foot_force: Vec::with_capacity(n * nf * 3),
@@ -444,12 +717,13 @@ impl RunLog {
         }
     }
 
-    fn push(&mut self, sim: &Simulator, q: &[f64], v: &[f64], tau: &[f64]) {
+    fn push(&mut self, sim: &Simulator, q: &[f64], v: &[f64]) {
         let c = sim.contacts();
         self.time.push(sim.time());
         self.q.extend_from_slice(q);
         self.v.extend_from_slice(v);
-        self.tau.extend_from_slice(tau);
+        self.tau.extend_from_slice(sim.applied_torque());
+        self.clamped.extend_from_slice(sim.clamped());
         let nan = V3::from_element(f64::NAN);
         self.zmp.extend_from_slice(
             (if c.total.in_contact() {
@@ -484,6 +758,8 @@ impl RunLog {
         d.set_item("q", array(py, &self.q, &[n, nq])?)?;
         d.set_item("v", array(py, &self.v, &[n, nv])?)?;
         d.set_item("tau", array(py, &self.tau, &[n, nj])?)?;
+        let clamped = numpy::PyArray1::from_slice(py, &self.clamped).reshape([n, nj])?;
+        d.set_item("clamped", clamped)?;
         d.set_item("zmp", array(py, &self.zmp, &[n, 3])?)?;
         d.set_item("total_force", array(py, &self.total_force, &[n, 3])?)?;
         d.set_item("foot_force", array(py, &self.foot_force, &[n, nf, 3])?)?;

@@ -8,8 +8,6 @@
 //! of a set of points is Σ pᵢ λᵢ / Σ λᵢ over their normal impulses λᵢ > 0 (points on the robot
 //! side); on flat ground the ZMP is the CoP of every robot–ground contact.
 
-use std::collections::HashMap;
-
 use rapier3d_f64::math::Vector;
 use rapier3d_f64::prelude::*;
 
@@ -47,28 +45,24 @@ pub struct ContactReport {
     pub total: ContactWrench,
 }
 
+/// Running sums of one set of contact points.
+#[derive(Clone, Copy, Default)]
 struct Accumulator {
     force: V3,
+    /// Σ pᵢ × fᵢ (moment about the world origin).
+    moment: V3,
     weighted_points: V3,
     lambda: f64,
-    samples: Vec<(V3, V3)>,
+    points: usize,
 }
 
 impl Accumulator {
-    fn new() -> Self {
-        Self {
-            force: V3::zeros(),
-            weighted_points: V3::zeros(),
-            lambda: 0.0,
-            samples: Vec::new(),
-        }
-    }
-
     fn add(&mut self, point: V3, force: V3, lambda: f64) {
         self.force += force;
+        self.moment += point.cross(&force);
         self.weighted_points += point * lambda;
         self.lambda += lambda;
-        self.samples.push((point, force));
+        self.points += 1;
     }
 
     fn finish(&self) -> ContactWrench {
@@ -79,12 +73,12 @@ impl Accumulator {
             };
         }
         let cop = self.weighted_points / self.lambda;
-        let moment = self.samples.iter().map(|(p, f)| (p - cop).cross(f)).sum();
+        // Σ (pᵢ − c) × fᵢ = Σ pᵢ × fᵢ − c × Σ fᵢ
         ContactWrench {
             force: self.force,
-            moment,
+            moment: self.moment - cop.cross(&self.force),
             cop,
-            points: self.samples.len(),
+            points: self.points,
         }
     }
 }
@@ -105,57 +99,56 @@ fn friction_world(d: Vector, data: &ContactData) -> Vector {
     t1 * ti.x + t2 * ti.y
 }
 
-/// Measures the contacts of the last step.
-pub fn measure(robot: &RobotWorld) -> ContactReport {
+/// Measures the contacts of the last step into `report` (its `feet` resized to the robot's feet,
+/// no allocation once sized). A collider's foot is its `user_data` − 1 (0: no foot).
+pub fn measure(robot: &RobotWorld, report: &mut ContactReport) {
     let w = &robot.world;
     let dt = w.integration_parameters.dt;
-    let mut feet: Vec<Accumulator> = (0..robot.feet.len()).map(|_| Accumulator::new()).collect();
-    let mut total = Accumulator::new();
-    let Some(ground) = robot.ground else {
-        return ContactReport {
-            feet: feet.iter().map(Accumulator::finish).collect(),
-            total: total.finish(),
-        };
+    const MAX_FEET: usize = 16;
+    let n_feet = robot.feet.len();
+    let mut small = [Accumulator::default(); MAX_FEET];
+    let mut large = Vec::new();
+    let feet: &mut [Accumulator] = if n_feet <= MAX_FEET {
+        &mut small[..n_feet]
+    } else {
+        large.resize(n_feet, Accumulator::default());
+        &mut large
     };
-    let foot_of: HashMap<ColliderHandle, usize> = robot
-        .feet
-        .iter()
-        .enumerate()
-        .flat_map(|(k, cs)| cs.iter().map(move |c| (*c, k)))
-        .collect();
-    for pair in w.narrow_phase.contact_pairs_with(ground) {
-        let robot_is_1 = pair.collider1 != ground;
-        let robot_collider = if robot_is_1 {
-            pair.collider1
-        } else {
-            pair.collider2
-        };
-        let Some(collider) = w.colliders.get(robot_collider) else {
-            continue;
-        };
-        let pose = *collider.position();
-        let foot = foot_of.get(&robot_collider).copied();
-        for m in pair.solver_manifolds() {
-            let d = -m.data.normal; // force direction on collider 1
-            for p in &m.points {
-                let lambda = p.data.impulse;
-                if lambda <= 0.0 {
-                    continue;
-                }
-                let on_first = d * lambda + friction_world(d, &p.data);
-                let on_robot = if robot_is_1 { on_first } else { -on_first };
-                let local = if robot_is_1 { p.local_p1 } else { p.local_p2 };
-                let point = to_na(pose * local);
-                let force = to_na(on_robot) / dt;
-                total.add(point, force, lambda);
-                if let Some(k) = foot {
-                    feet[k].add(point, force, lambda);
+    let mut total = Accumulator::default();
+    if let Some(ground) = robot.ground {
+        for pair in w.narrow_phase.contact_pairs_with(ground) {
+            let robot_is_1 = pair.collider1 != ground;
+            let robot_collider = if robot_is_1 {
+                pair.collider1
+            } else {
+                pair.collider2
+            };
+            let Some(collider) = w.colliders.get(robot_collider) else {
+                continue;
+            };
+            let pose = *collider.position();
+            let foot = (collider.user_data as usize).checked_sub(1);
+            for m in pair.solver_manifolds() {
+                let d = -m.data.normal; // force direction on collider 1
+                for p in &m.points {
+                    let lambda = p.data.impulse;
+                    if lambda <= 0.0 {
+                        continue;
+                    }
+                    let on_first = d * lambda + friction_world(d, &p.data);
+                    let on_robot = if robot_is_1 { on_first } else { -on_first };
+                    let local = if robot_is_1 { p.local_p1 } else { p.local_p2 };
+                    let point = to_na(pose * local);
+                    let force = to_na(on_robot) / dt;
+                    total.add(point, force, lambda);
+                    if let Some(acc) = foot.and_then(|k| feet.get_mut(k)) {
+                        acc.add(point, force, lambda);
+                    }
                 }
             }
         }
     }
-    ContactReport {
-        feet: feet.iter().map(Accumulator::finish).collect(),
-        total: total.finish(),
-    }
+    report.feet.clear();
+    report.feet.extend(feet.iter().map(Accumulator::finish));
+    report.total = total.finish();
 }

@@ -16,5 +16,5 @@ pub mod world;
 
 pub use contacts::{ContactReport, ContactWrench};
 pub use disturbance::{Push, RandomDisturbance};
-pub use simulator::Simulator;
-pub use world::SimSettings;
+pub use simulator::{JointPd, Simulator};
+pub use world::{Collisions, EffortLimit, Foot, JointValues, SimSettings, Sole};

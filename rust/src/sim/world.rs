@@ -1,5 +1,6 @@
 //! Builds a rapier world from a gzmp [`Model`]: one reduced-coordinate multibody with a free
-//! root, colliders from the URDF collision shapes, and a flat ground.
+//! root, the feet's colliders (sole boxes or URDF collision shapes, see [`Foot`]), the rest of
+//! the URDF collision shapes when [`Collisions::All`] asks for them, and a flat ground.
 //!
 //! Conventions (checked against rapier 0.36.1; see `shared/notes/rapier.md`):
 //! * rapier integrates a free root's linear velocity as that of the root body's *origin* while
@@ -10,16 +11,138 @@
 //!   `child = parent · placement · Rot(axis, θ)`.
 //! * Colliders have zero density: masses and inertias come from the model only.
 //! * The default joint damping (0.1 on every angular DoF, the root's included) is cleared and
-//!   self-contacts are disabled.
+//!   self-contacts are disabled. A collider's `user_data` is its foot index + 1 (0: not a
+//!   foot), so that the contact measurement needs no lookup table.
 
 use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::prelude::*;
 
 use super::convert::{pose, rotation, to_glam};
-use crate::dynamics::geometry::Shape;
+use crate::dynamics::geometry::{Collision, Shape};
 use crate::dynamics::spatial::{Se3, V3};
 use crate::dynamics::{JointKind, Model};
 use crate::error::{Error, Result};
+
+/// A box sole: the contact geometry of one foot given as data (no URDF shape needed).
+///
+/// The box's axes are those of `frame`; its *bottom face centre* sits at `offset` in `frame`
+/// and it extends `size[2]` upwards (+z of the frame) from there: with the usual sole frame
+/// (origin at the centre of the sole's bottom face, z up) and `offset` = 0, the box's bottom
+/// face is the sole.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sole {
+    /// The link or frame (`Model::frames`) the sole is attached to; it names the foot.
+    pub frame: String,
+    /// Bottom-face centre of the box in `frame` [m].
+    pub offset: [f64; 3],
+    /// [length along x, width along y, height along z] of the box [m].
+    pub size: [f64; 3],
+}
+
+/// One foot: the colliders whose ground contacts are reported as that foot's.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Foot {
+    /// The URDF collision shapes of a link (the foot is named after the link).
+    Link(String),
+    /// A box sole under a frame (the foot is named after the frame). It replaces every URDF
+    /// collision shape of the rigid body the frame is on.
+    Sole(Sole),
+}
+
+impl Foot {
+    /// The name the contact report uses: the link's or the sole frame's.
+    pub fn name(&self) -> &str {
+        match self {
+            Foot::Link(link) => link,
+            Foot::Sole(sole) => &sole.frame,
+        }
+    }
+}
+
+impl From<&str> for Foot {
+    /// The URDF collision shapes of link `link`.
+    fn from(link: &str) -> Self {
+        Foot::Link(link.to_string())
+    }
+}
+
+/// Which URDF collision shapes other than the feet's take part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Collisions {
+    /// Every URDF collision shape collides with the ground (self-contacts stay off).
+    #[default]
+    All,
+    /// Only the feet collide: the fast choice for a walk, whose other links cannot reach the
+    /// ground before it counts as a fall.
+    None,
+}
+
+/// What a step does with a joint torque beyond the joint's URDF effort limit
+/// (`Body::effort`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EffortLimit {
+    /// Clamp it to ± the limit (and count the clamp, per joint).
+    #[default]
+    Clamp,
+    /// Refuse the step with an error naming the joint.
+    Error,
+    /// Apply it as given.
+    Ignore,
+}
+
+/// A per-joint value: one for every joint, or one per joint (`Model::joint_names` order).
+#[derive(Debug, Clone, PartialEq)]
+pub enum JointValues {
+    /// The same value for every joint.
+    Uniform(f64),
+    /// One value per joint.
+    PerJoint(Vec<f64>),
+}
+
+impl Default for JointValues {
+    fn default() -> Self {
+        JointValues::Uniform(0.0)
+    }
+}
+
+impl From<f64> for JointValues {
+    fn from(value: f64) -> Self {
+        JointValues::Uniform(value)
+    }
+}
+
+impl JointValues {
+    /// The value of joint `j`.
+    pub fn get(&self, j: usize) -> f64 {
+        match self {
+            JointValues::Uniform(v) => *v,
+            JointValues::PerJoint(v) => v[j],
+        }
+    }
+
+    /// Checks the length (`n_joints`) and that every value is finite and ≥ 0.
+    pub fn validate(&self, name: &str, n_joints: usize) -> Result<()> {
+        let values: &[f64] = match self {
+            JointValues::Uniform(v) => std::slice::from_ref(v),
+            JointValues::PerJoint(v) => {
+                if v.len() != n_joints {
+                    return Err(crate::invalid!(
+                        "{name} must have one value per joint ({n_joints}), got {}",
+                        v.len()
+                    ));
+                }
+                v
+            }
+        };
+        if let Some(i) = values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(crate::invalid!(
+                "{name} must be finite and ≥ 0, got {} (entry {i})",
+                values[i]
+            ));
+        }
+        Ok(())
+    }
+}
 
 /// Settings of the simulated world.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,10 +161,16 @@ pub struct SimSettings {
     pub contact_damping_ratio: f64,
     /// Gravity [m/s²], world frame.
     pub gravity: V3,
-    /// Links whose collision shapes are feet (contact reported per foot).
-    pub feet: Vec<String>,
-    /// Rotor inertia added to every joint (same value the controller's model should carry).
-    pub armature: f64,
+    /// The feet, in the order of the per-foot contact report. None: only the total contact
+    /// (and the measured ZMP) is reported.
+    pub feet: Vec<Foot>,
+    /// The URDF collision shapes other than the feet's.
+    pub collisions: Collisions,
+    /// Rotor inertia reflected on each joint [kg·m² or kg] (the controller's model should
+    /// carry the same).
+    pub armature: JointValues,
+    /// What a step does with a torque beyond a joint's URDF effort limit.
+    pub effort_limit: EffortLimit,
     /// Whether the ground exists.
     pub ground: bool,
 }
@@ -57,7 +186,9 @@ impl Default for SimSettings {
             contact_damping_ratio: 10.0,
             gravity: V3::new(0.0, 0.0, -9.81),
             feet: Vec::new(),
-            armature: 0.0,
+            collisions: Collisions::All,
+            armature: JointValues::Uniform(0.0),
+            effort_limit: EffortLimit::Clamp,
             ground: true,
         }
     }
@@ -93,7 +224,6 @@ impl SimSettings {
         for (name, v) in [
             ("friction", self.friction),
             ("restitution", self.restitution),
-            ("armature", self.armature),
         ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(crate::invalid!("{name} must be finite and ≥ 0, got {v}"));
@@ -101,6 +231,29 @@ impl SimSettings {
         }
         if !self.gravity.iter().all(|g| g.is_finite()) {
             return Err(crate::invalid!("gravity must be finite"));
+        }
+        let mut names = std::collections::HashSet::new();
+        for foot in &self.feet {
+            if !names.insert(foot.name()) {
+                return Err(crate::invalid!("feet lists {:?} twice", foot.name()));
+            }
+            if let Foot::Sole(sole) = foot {
+                if !sole.offset.iter().all(|x| x.is_finite()) {
+                    return Err(crate::invalid!(
+                        "sole {:?}: offset must be finite, got {:?}",
+                        sole.frame,
+                        sole.offset
+                    ));
+                }
+                if !sole.size.iter().all(|x| x.is_finite() && *x > 0.0) {
+                    return Err(crate::invalid!(
+                        "sole {:?}: size [length, width, height] must be positive and \
+                         finite, got {:?}",
+                        sole.frame,
+                        sole.size
+                    ));
+                }
+            }
         }
         Ok(())
     }
@@ -118,6 +271,8 @@ pub struct RobotWorld {
     pub multibody: MultibodyIndex,
     /// Colliders of each foot (index into `settings.feet`).
     pub feet: Vec<Vec<ColliderHandle>>,
+    /// Colliders that belong to no foot.
+    pub others: Vec<ColliderHandle>,
     /// The ground collider, if any.
     pub ground: Option<ColliderHandle>,
     /// The root link's COM in the root body frame (the rapier root frame sits there).
@@ -241,47 +396,30 @@ pub fn build(model: &Model, settings: &SimSettings) -> Result<RobotWorld> {
         .collect::<Result<Vec<_>>>()?;
 
     // Colliders.
+    settings
+        .armature
+        .validate("armature", model.bodies.len() - 1)?;
     let mut feet = vec![Vec::new(); settings.feet.len()];
-    for c in &model.collisions {
-        let Some(body) = c.body else { continue };
-        let Some(shape) = shared_shape(&c.shape) else {
-            continue;
-        };
-        let mut local: Se3 = c.placement;
-        if body == 0 {
+    let mut others = Vec::new();
+    for c in colliders(model, settings)? {
+        let mut local = c.placement;
+        if c.body == 0 {
             local.trans -= root_com;
         }
-        if let Shape::Cylinder { .. } = c.shape {
-            // rapier's cylinder axis is y: turn it onto z.
-            local.rot *= *nalgebra::Rotation3::from_axis_angle(
-                &nalgebra::Vector3::x_axis(),
-                std::f64::consts::FRAC_PI_2,
-            )
-            .matrix();
-        }
-        let collider = ColliderBuilder::new(shape)
+        let collider = ColliderBuilder::new(c.shape)
             .position(pose(&local))
             .density(0.0)
             .friction(settings.friction)
             .restitution(settings.restitution)
+            .user_data(c.foot.map_or(0, |k| k as u128 + 1))
             .build();
-        let handle = world
-            .colliders
-            .insert_with_parent(collider, handles[body], &mut world.bodies);
-        if let Some(k) = settings.feet.iter().position(|f| *f == c.link) {
-            feet[k].push(handle);
-        }
-    }
-    for (k, name) in settings.feet.iter().enumerate() {
-        if feet[k].is_empty() {
-            return Err(crate::invalid!(
-                "foot {name:?} has no collision shape (links with shapes: {:?})",
-                model
-                    .collisions
-                    .iter()
-                    .map(|c| c.link.as_str())
-                    .collect::<Vec<_>>()
-            ));
+        let handle =
+            world
+                .colliders
+                .insert_with_parent(collider, handles[c.body], &mut world.bodies);
+        match c.foot {
+            Some(k) => feet[k].push(handle),
+            None => others.push(handle),
         }
     }
     let ground = settings.ground.then(|| {
@@ -302,9 +440,12 @@ pub fn build(model: &Model, settings: &SimSettings) -> Result<RobotWorld> {
         mb.forward_kinematics(bodies, true);
         mb.set_self_contacts_enabled(false);
         mb.damping_mut().fill(0.0);
-        if settings.armature > 0.0 {
-            let n = mb.ndofs();
-            mb.armature_mut().rows_mut(6, n - 6).fill(settings.armature);
+        for (i, &link) in links.iter().enumerate().skip(1) {
+            let aid = mb
+                .link(link)
+                .ok_or_else(|| Error::Internal("link vanished".into()))?
+                .assembly_id();
+            mb.armature_mut()[aid] = settings.armature.get(i - 1);
         }
         mb.update_rigid_bodies(bodies, true);
     }
@@ -314,7 +455,115 @@ pub fn build(model: &Model, settings: &SimSettings) -> Result<RobotWorld> {
         links,
         multibody,
         feet,
+        others,
         ground,
         root_com,
     })
+}
+
+/// One collider to build: shape, placement in gzmp's body frame, body, foot index.
+struct ColliderSpec {
+    shape: SharedShape,
+    placement: Se3,
+    body: usize,
+    foot: Option<usize>,
+}
+
+/// A URDF collision shape as a rapier shape and its placement in the body frame.
+fn urdf_collider(c: &Collision) -> Option<(SharedShape, Se3)> {
+    let shape = shared_shape(&c.shape)?;
+    let mut local: Se3 = c.placement;
+    if let Shape::Cylinder { .. } = c.shape {
+        // rapier's cylinder axis is y: turn it onto z.
+        local.rot *= *nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Vector3::x_axis(),
+            std::f64::consts::FRAC_PI_2,
+        )
+        .matrix();
+    }
+    Some((shape, local))
+}
+
+/// The colliders `settings` asks for: each foot's (a sole box, or its link's URDF shapes),
+/// then, with [`Collisions::All`], every other URDF shape not on a body that carries a sole.
+fn colliders(model: &Model, settings: &SimSettings) -> Result<Vec<ColliderSpec>> {
+    let mut out = Vec::new();
+    let mut sole_bodies = Vec::new();
+    for (k, foot) in settings.feet.iter().enumerate() {
+        match foot {
+            Foot::Link(link) => {
+                let before = out.len();
+                for c in model.collisions.iter().filter(|c| c.link == *link) {
+                    let (Some(body), Some((shape, placement))) = (c.body, urdf_collider(c)) else {
+                        continue;
+                    };
+                    out.push(ColliderSpec {
+                        shape,
+                        placement,
+                        body,
+                        foot: Some(k),
+                    });
+                }
+                if out.len() == before {
+                    let mut with_shapes: Vec<&str> =
+                        model.collisions.iter().map(|c| c.link.as_str()).collect();
+                    with_shapes.dedup();
+                    return Err(crate::invalid!(
+                        "foot {link:?} has no collision shape the simulator can use (links \
+                         with shapes: {with_shapes:?}); give it a sole box instead"
+                    ));
+                }
+            }
+            Foot::Sole(sole) => {
+                let frame = model
+                    .frame_index(&sole.frame)
+                    .map(|f| &model.frames[f])
+                    .ok_or_else(|| {
+                        crate::invalid!(
+                            "sole frame {:?} is not a link or frame of the model",
+                            sole.frame
+                        )
+                    })?;
+                let body = frame.body.ok_or_else(|| {
+                    crate::invalid!("sole frame {:?} is fixed to the world", sole.frame)
+                })?;
+                let [l, w, h] = sole.size;
+                let centre = V3::new(sole.offset[0], sole.offset[1], sole.offset[2] + h / 2.0);
+                let placement = frame.placement.compose(&Se3 {
+                    rot: nalgebra::Matrix3::identity(),
+                    trans: centre,
+                });
+                out.push(ColliderSpec {
+                    shape: SharedShape::cuboid(l / 2.0, w / 2.0, h / 2.0),
+                    placement,
+                    body,
+                    foot: Some(k),
+                });
+                sole_bodies.push(body);
+            }
+        }
+    }
+    if settings.collisions == Collisions::All {
+        let is_foot_link = |link: &str| {
+            settings
+                .feet
+                .iter()
+                .any(|f| matches!(f, Foot::Link(l) if l == link))
+        };
+        for c in &model.collisions {
+            let Some(body) = c.body else { continue };
+            if is_foot_link(&c.link) || sole_bodies.contains(&body) {
+                continue;
+            }
+            if let Some((shape, placement)) = urdf_collider(c) {
+                out.push(ColliderSpec {
+                    shape,
+                    placement,
+                    body,
+                    foot: None,
+                });
+            }
+        }
+    }
+    Ok(out)
 }
