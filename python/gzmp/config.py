@@ -78,6 +78,8 @@ __all__ = [
 GENERATOR_MODELS = ("table_cart", "general")
 _NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")  # names output files
 FEEDBACK_MODES = ("off", "raw", "filtered")
+FOOT_CONTACTS = ("sole", "urdf")
+COLLISIONS = ("none", "all")
 
 
 def _require(ok: bool, key: str, message: str) -> None:
@@ -217,8 +219,20 @@ class WalkConfig:
     push: PushConfig = field(default_factory=PushConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     outside_support_limit: float = 0.1  # [s] ZMP off the planned support (or no contact): a fall
+    foot_contact: str = "sole"  # "sole": boxes of the robot's sole size; "urdf": its foot shapes
+    collisions: str = "none"  # the rest of the robot vs the ground: "none" or "all" (URDF)
 
     def __post_init__(self) -> None:
+        _require(
+            self.foot_contact in FOOT_CONTACTS,
+            "foot_contact",
+            f"must be one of {', '.join(map(repr, FOOT_CONTACTS))}, got {self.foot_contact!r}",
+        )
+        _require(
+            self.collisions in COLLISIONS,
+            "collisions",
+            f"must be one of {', '.join(map(repr, COLLISIONS))}, got {self.collisions!r}",
+        )
         _require(
             self.outside_support_limit > 0.0,
             "outside_support_limit",

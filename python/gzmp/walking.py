@@ -34,6 +34,7 @@ from gzmp.progress import ProgressBar
 
 __all__ = [
     "EXPERIMENTS",
+    "simulated_feet",
     "experiment",
     "metrics",
     "run",
@@ -80,6 +81,14 @@ def experiment(name: str, base: Config | None = None, **overrides: Any) -> Confi
         raise InvalidArgumentError(f"{e} (experiment {name!r})") from None
     cfg = base.with_overrides({**EXPERIMENTS[name], **keys, "name": name})
     return cfg.experiment()
+
+
+def simulated_feet(robot: Any, contact: str = "sole") -> list[Any]:
+    """The feet of ``robot`` for :class:`gzmp.Simulator`: its sole boxes (``"sole"``, under
+    its sole frames) or its foot links' own URDF collision shapes (``"urdf"``)."""
+    if contact == "urdf":
+        return list(robot.foot_links)
+    return [{"frame": frame, "size": list(robot.sole_size)} for frame in robot.sole_frames]
 
 
 def _progress(bar: ProgressBar) -> Callable[[int, int], bool] | None:
@@ -134,7 +143,11 @@ def run_experiment(
     if not w.track_ham:
         controller.setdefault("ham_weight", 0.0)
     sim = Simulator(
-        robot.model, dt=w.sim_dt, iterations=w.sim_iterations, feet=list(robot.foot_links)
+        robot.model,
+        dt=w.sim_dt,
+        iterations=w.sim_iterations,
+        feet=simulated_feet(robot, w.foot_contact),
+        collisions=w.collisions,
     )
     if w.push.force:
         force = [w.push.force * np.cos(w.push.angle), w.push.force * np.sin(w.push.angle), 0.0]

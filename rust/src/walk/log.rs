@@ -15,7 +15,8 @@ pub struct WalkLog {
     pub q: Vec<f64>,
     /// Velocity, (N, nv).
     pub v: Vec<f64>,
-    /// Joint torques commanded for the step, (N, nv − 6).
+    /// Joint torques that acted during the step (the controller's, clamped to the effort
+    /// limits when the simulator clamps), (N, nv − 6).
     pub tau: Vec<f64>,
     /// Measured ZMP (CoP of all contacts) of the step, (N, 2); NaN without contact.
     pub zmp: Vec<f64>,
@@ -49,6 +50,8 @@ pub struct WalkLog {
     pub support_distance: Vec<f64>,
     /// Tilt of the base from its nominal orientation at the start of the step, (N,) [rad].
     pub tilt: Vec<f64>,
+    /// Steps in which each joint's torque was clamped to its effort limit, (nv − 6,).
+    pub effort_clamped: Vec<u64>,
     /// Largest base-row residual of the controller's inverse dynamics over the walk [N, N·m].
     pub max_base_residual: f64,
     /// Time of the fall, if the robot fell [s].

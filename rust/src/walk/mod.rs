@@ -185,6 +185,7 @@ pub fn walk(
     let mut polygon = Polygon::default();
     let mut polygon_key = None;
     let size = robot.soles[0].size;
+    let (mut q, mut v) = (vec![0.0; nq], vec![0.0; nv]);
 
     for n in 0..n_s {
         let k = n / ratio;
@@ -215,14 +216,12 @@ pub fn walk(
             ),
             feet,
         };
-        let (q, v) = sim.state()?;
+        sim.state_into(&mut q, &mut v)?;
         let out = controller.compute(&q, &v, &targets)?;
         let (com, ham, zmp_planned) = (out.com, out.ham, out.zmp);
         log.max_base_residual = log.max_base_residual.max(out.base_residual);
-        log.tau.extend_from_slice(&out.tau);
         let t = sim.time();
         if let Err(e) = sim.step(&controller.output().tau) {
-            log.tau.truncate(log.len * (nv - 6));
             match e {
                 Error::SimulationDiverged(why) => {
                     log.fell_at = Some(t);
@@ -266,7 +265,8 @@ pub fn walk(
             &base_nominal,
         );
 
-        // Log.
+        // Log: the torque that acted (effort limits applied).
+        log.tau.extend_from_slice(sim.applied_torque());
         log.t.push(t);
         log.q.extend_from_slice(&q);
         log.v.extend_from_slice(&v);
@@ -303,6 +303,7 @@ pub fn walk(
             break;
         }
     }
+    log.effort_clamped = sim.clamp_counts().to_vec();
     log.wall_seconds = started.elapsed().as_secs_f64();
     Ok(log)
 }
