@@ -19,8 +19,10 @@ __all__ = [
     "ModelWarning",
     "NoStabilizingSolutionError",
     "NotConvergedError",
+    "ReplanError",
     "RobotFellError",
     "SimulationDivergedError",
+    "UnreachableTargetError",
 ]
 
 
@@ -68,6 +70,17 @@ class SimulationDivergedError(GzmpError, RuntimeError):
 
 class EmptyQueueError(GzmpError, ValueError):
     """``Generator.step`` was called with no reference queued."""
+
+
+class UnreachableTargetError(InvalidArgumentError):
+    """The footstep planner cannot reach a target within the robot's step limits and its step
+    budget (or a given footstep breaks the limits); the message says which limit and by how
+    much."""
+
+
+class ReplanError(InvalidArgumentError):
+    """A replan a walk cannot take: one that starts in the past (before the next generator
+    sample), changes a foothold already stood on, or arrives malformed; the message says which."""
 
 
 class InternalError(GzmpError, RuntimeError):

@@ -39,6 +39,7 @@ Invalid fields and arguments raise :class:`gzmp.errors.InvalidArgumentError` (a
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Mapping
@@ -201,6 +202,11 @@ class FootstepPlan:
         swing_height: [m] apex of the swing foot above the ground.
         foot_length: [m] sole box length (along the foot's x).
         foot_width: [m] sole box width.
+        target: ``(x, y, yaw)`` [m, m, rad] or None: walk to this stance centre instead
+            (footsteps planned within the robot's step limits by :mod:`gzmp.planning`;
+            ``n_steps`` and ``turn`` are then unused, ``stride`` is the cruise step).
+        replan: changes of target mid-walk, ``({"at": t, "target": (x, y, yaw)}, ...)`` with
+            increasing ``t`` [s] (:mod:`gzmp.replanning`).
 
     The fields of :data:`ROBOT_FIELDS` left unset (None) are the paper's walk for the paper's
     robot (``gzmp/robots/biped12/robot.toml``); :meth:`for_robot` fills them for another.
@@ -218,6 +224,8 @@ class FootstepPlan:
     swing_height: float = None  # type: ignore[assignment]
     foot_length: float = None  # type: ignore[assignment]
     foot_width: float = None  # type: ignore[assignment]
+    target: tuple[float, ...] | None = None
+    replan: tuple[Mapping[str, Any], ...] = ()
 
     @classmethod
     def for_robot(
@@ -279,6 +287,14 @@ class FootstepPlan:
             raise InvalidArgumentError(
                 f"first_swing must be 'left' or 'right', got {self.first_swing!r}"
             )
+        if self.target is not None:
+            object.__setattr__(self, "target", _target("target", self.target))
+        object.__setattr__(self, "replan", _replans(self.replan))
+
+    @property
+    def parametric(self) -> FootstepPlan:
+        """This plan without its ``target`` and ``replan`` (the parametric walk)."""
+        return dataclasses.replace(self, target=None, replan=())
 
     # ------------------------------------------------------------------ timing
 
@@ -329,6 +345,12 @@ class FootstepPlan:
 
     def footsteps(self) -> Footsteps:
         """The footholds, initial feet first, then one per step (:class:`Footsteps`)."""
+        if self.target is not None:
+            raise InvalidArgumentError(
+                f"this plan walks to target = {list(self.target)}: its footsteps come from the "
+                f"robot's step limits (Config.planned(), or gzmp.planning.plan_to_target(plan, "
+                f"plan.target, limits))"
+            )
         n, k_total = self.n_steps, self.n_steps + 2
         first = LEFT if self.first_swing == "left" else RIGHT
         side = np.array([first * (-1) ** k for k in range(k_total)], dtype=np.int64)
@@ -473,6 +495,32 @@ class FootstepPlan:
                 contact=~moving,
             )
         return FootTrajectories(time=t, left=feet[LEFT], right=feet[RIGHT])
+
+
+def _target(name: str, value: Any) -> tuple[float, ...]:
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 3:
+        raise InvalidArgumentError(f"{name} must be [x, y, yaw] [m, m, rad], got {value!r}")
+    return tuple(_real(f"{name}[{i}]", x) for i, x in enumerate(value))
+
+
+def _replans(value: Any) -> tuple[dict[str, Any], ...]:
+    """The replan schedule, checked: entries ``{"at": t >= 0, "target": (x, y, yaw)}`` with
+    increasing ``t``."""
+    if isinstance(value, Mapping) or isinstance(value, str | bytes):
+        raise InvalidArgumentError(f"replan must be a list of {{at, target}} tables, got {value!r}")
+    out: list[dict[str, Any]] = []
+    for i, entry in enumerate(value):
+        if not isinstance(entry, Mapping) or set(entry) != {"at", "target"}:
+            raise InvalidArgumentError(
+                f"replan[{i}] must be a table {{ at = t, target = [x, y, yaw] }}, got {entry!r}"
+            )
+        at = _real(f"replan[{i}].at", entry["at"])
+        if at < 0 or (out and at <= out[-1]["at"]):
+            raise InvalidArgumentError(
+                f"replan[{i}].at must be >= 0 and after the previous replan, got {at}"
+            )
+        out.append({"at": at, "target": _target(f"replan[{i}].target", entry["target"])})
+    return tuple(out)
 
 
 @functools.cache

@@ -15,6 +15,8 @@ A description names what a walk needs beyond the URDF::
     posture = { arm_left_4_joint = -0.6 } # nominal joint values [rad] (optional, default 0)
     locked_joints = []                    # joints held at their posture value (optional)
     com_height = 0.85                     # walking COM height [m] (optional: the posture's)
+    # how far one step may go (optional; unset keys are derived from the leg length)
+    step_limits = { forward = 0.3, backward = 0.2, outward = 0.35, inward = 0.16, turn = 0.4 }
 
 A packaged robot's ``robot.toml`` holds this table and a ``[plan]`` table of defaults for its
 walks; keys given in a configuration override it (``urdf = "biped12"`` plus ``sole_size = …``).
@@ -54,6 +56,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "RobotConfig",
+    "StepLimits",
     "biped12",
     "example_robot_data",
     "folder",
@@ -78,6 +81,116 @@ def _require(ok: bool, key: str, message: str) -> None:
         raise InvalidArgumentError(f"{key} {message}")
 
 
+STEP_SHAPES = ("box", "ellipse")
+FORWARD_PER_LEG = 0.4
+"""Default longest forward step of a robot without ``step_limits``, per leg length."""
+BACKWARD_PER_LEG = 0.25
+"""Default longest backward step, per leg length."""
+LATERAL_PER_LEG = 0.15
+"""Default widening of the stance beyond its nominal width in one step, per leg length."""
+INWARD_PER_FOOT_WIDTH = 1.1
+"""Default least distance between the sole centres, per sole width (the feet never touch)."""
+TURN_PER_STEP = 0.4
+"""Default largest heading change of one step [rad]."""
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """``[robot] step_limits``: the region one step may reach, in the frame of the stance foot
+    (x forward, y towards the swinging foot's side): ``-backward <= dx <= forward``,
+    ``inward <= dy <= outward`` (the distance between the sole centres, side to side) and
+    ``|d yaw| <= turn``. ``shape = "ellipse"`` (the default) also cuts the corners: the step
+    lies in the ellipse through those extremes centred on the nominal width ``width``, so a
+    long step cannot also be a wide one. Unset values (None) are derived from the robot
+    (:meth:`resolved`): forward 0.4, backward 0.25 and widening 0.15 leg lengths, inward 1.1
+    sole widths, turn 0.4 rad, width the posture's step width."""
+
+    forward: float | None = None  # [m] longest step forward (sole centre to sole centre)
+    backward: float | None = None  # [m] longest step backward
+    outward: float | None = None  # [m] widest stance (lateral distance of the sole centres)
+    inward: float | None = None  # [m] narrowest stance
+    turn: float | None = None  # [rad] largest heading change per step
+    width: float | None = None  # [m] nominal stance width (the ellipse's centre)
+    shape: str = "ellipse"  # "box" or "ellipse"
+
+    def __post_init__(self) -> None:
+        _require(
+            self.shape in STEP_SHAPES,
+            "step_limits.shape",
+            f"must be one of {', '.join(map(repr, STEP_SHAPES))}, got {self.shape!r}",
+        )
+        for key in ("forward", "backward", "outward", "inward", "turn", "width"):
+            value = getattr(self, key)
+            if value is None:
+                continue
+            _require(
+                isinstance(value, int | float)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and value > 0,
+                f"step_limits.{key}",
+                f"must be a positive number, got {value!r}",
+            )
+            object.__setattr__(self, key, float(value))
+        _require(
+            self.turn is None or self.turn <= math.pi / 2,
+            "step_limits.turn",
+            f"must be at most pi/2 rad, got {self.turn}",
+        )
+        if self.inward is not None and self.outward is not None:
+            _require(
+                self.inward < self.outward,
+                "step_limits.inward",
+                f"must be below outward = {self.outward} m, got {self.inward}",
+            )
+        if None not in (self.inward, self.outward, self.width):
+            _require(
+                self.inward <= self.width <= self.outward,  # type: ignore[operator]
+                "step_limits.width",
+                f"must lie in [inward, outward] = [{self.inward}, {self.outward}] m, got "
+                f"{self.width}",
+            )
+
+    def resolved(self, robot: Any) -> StepLimits:
+        """Every value set: unset ones from ``robot`` (a :class:`gzmp.Robot`: its leg length,
+        sole width and step width)."""
+        leg = robot.leg_length
+        sole_width = robot.sole_size[1]
+        width = self.width if self.width is not None else robot.step_width
+        inward = (
+            self.inward
+            if self.inward is not None
+            else round(min(INWARD_PER_FOOT_WIDTH * sole_width, width), 3)
+        )
+        outward = (
+            self.outward if self.outward is not None else round(width + LATERAL_PER_LEG * leg, 3)
+        )
+        return StepLimits(
+            forward=self.forward if self.forward is not None else round(FORWARD_PER_LEG * leg, 3),
+            backward=(
+                self.backward if self.backward is not None else round(BACKWARD_PER_LEG * leg, 3)
+            ),
+            outward=outward,
+            inward=inward,
+            turn=self.turn if self.turn is not None else TURN_PER_STEP,
+            width=min(max(width, inward), outward),
+            shape=self.shape,
+        )
+
+    def merged(self, other: StepLimits) -> StepLimits:
+        """These limits with the values set in ``other`` replacing them."""
+        given = {
+            f.name: getattr(other, f.name)
+            for f in dataclasses.fields(other)
+            if getattr(other, f.name) != f.default
+        }
+        return dataclasses.replace(self, **given)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (unset values left out)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+
+
 @dataclass(frozen=True)
 class RobotConfig:
     """``[robot]``: the robot walked. Unset fields (None) come from the packaged description
@@ -94,8 +207,16 @@ class RobotConfig:
     posture: Mapping[str, float] = field(default_factory=dict)  # [rad] nominal joint values
     locked_joints: tuple[str, ...] = ()  # joints held at their posture value
     com_height: float | None = None  # [m] walking COM height (None: the posture's)
+    step_limits: StepLimits = field(default_factory=StepLimits)  # how far one step may go
 
     def __post_init__(self) -> None:
+        if isinstance(self.step_limits, Mapping):
+            object.__setattr__(self, "step_limits", StepLimits(**self.step_limits))
+        _require(
+            isinstance(self.step_limits, StepLimits),
+            "step_limits",
+            f"must be a table such as {{ forward = 0.3 }}, got {self.step_limits!r}",
+        )
         _require(
             isinstance(self.urdf, str) and bool(self.urdf),
             "urdf",
@@ -151,11 +272,12 @@ class RobotConfig:
             given = {
                 f.name: getattr(self, f.name)
                 for f in dataclasses.fields(self)
-                if f.name != "urdf"
+                if f.name not in ("urdf", "step_limits")
                 and getattr(self, f.name) != f.default
                 and not (f.name == "posture" and not self.posture)
             }
-            return dataclasses.replace(base, urdf=name, **given)
+            limits = base.step_limits.merged(self.step_limits)
+            return dataclasses.replace(base, urdf=name, step_limits=limits, **given)
         dirs = tuple(str((here / d).resolve()) for d in self.package_dirs)
         urdf = self.urdf
         if not urdf.startswith("package://"):
@@ -184,6 +306,7 @@ class RobotConfig:
         """Plain data (the TOML table; unset values left out)."""
         out = dataclasses.asdict(self)
         out["posture"] = dict(self.posture)
+        out["step_limits"] = self.step_limits.to_dict()
         return {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in out.items() if v is not None
         }
@@ -296,7 +419,9 @@ def _build_cached(key: str) -> Robot:
 
 def _build(config: RobotConfig) -> Robot:
     name = config.packaged_name or pathlib.Path(config.urdf).stem
-    return _build_cached(json.dumps({"name": name, "config": config.to_dict()}, sort_keys=True))
+    data = config.to_dict()
+    data.pop("step_limits", None)  # the planner's, not the model's
+    return _build_cached(json.dumps({"name": name, "config": data}, sort_keys=True))
 
 
 def load(spec: str | RobotConfig = PAPER_ROBOT, **overrides: Any) -> Robot:
