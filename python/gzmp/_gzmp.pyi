@@ -742,6 +742,7 @@ def walk(
     initial_penetration: float = 1e-4,
     support_limit: float | None = None,
     progress: Callable[[int, int], bool | None] | None = None,
+    replan: Callable[[dict[str, Any]], dict[str, Any] | None] | None = None,
 ) -> dict[str, Any]:
     """Walks ``robot`` in closed loop: ``generator`` (its gains; a fresh online state) at its
     period, the pattern controller and ``simulator`` (of ``robot.model``) at the simulator's.
@@ -757,8 +758,22 @@ def walk(
     com_ref, ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2),
     external_force, support_polygon (N, 8, 2) (NaN-padded), support_polygon_distance (N,)
     [m] (positive inside, NaN without contact), tilt (N,) [rad], plus dt, max_base_residual,
-    fell_at, stop_reason, wall_seconds. ``progress(done, total)`` is called every simulated
-    second; returning False stops the walk."""
+    fell_at, stop_reason, wall_seconds, and replans (a list of dicts ``time``, ``sample``,
+    ``start``, ``rebased``, ``reason``). ``progress(done, total)`` is called every simulated
+    second; returning False stops the walk.
+
+    ``replan(state)`` is called at every generator sample k before the generator consumes it,
+    with ``state`` = {``sample``: k, ``time`` [s], ``com`` (3,) and ``com_velocity`` (3,)
+    measured, ``zmp`` (2,) measured in the last step (NaN without contact), ``pattern`` (nx,)
+    the generator's state X(k), ``error_sum`` (2,), ``ratio`` (simulator steps per sample)}. It
+    returns None (keep the plan) or a new tail {``start``: first generator sample replaced
+    (>= k; earlier is the past and an error), ``zmp_ref`` (M, 2), ``left``/``right``
+    (FootTrajectory from simulator step start · ratio, M · ratio samples), ``zmp_offset``,
+    ``ham_known``, ``ham_known_rate`` (M, 2; required when the walk has them), ``state``
+    (nx,) to re-base the pattern (start = k only), ``reason`` (str, logged)}. The loop splices
+    it into its plan and hands it to the generator through ``replace`` and ``truncate``: the
+    pattern state goes on (COM and HAM continuous). An exception in the callback stops the walk
+    and is raised."""
 
 def _panic_for_tests(message: str) -> None:
     """Panics inside the Rust guard; raises ``InternalError`` (for the tests)."""

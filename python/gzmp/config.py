@@ -14,6 +14,8 @@ predicted)::
     n_steps = 9
     stride = 0.15                    # [m] >= 0; set backward = true to walk backwards
     turn = 0.0                       # [rad] heading change per step
+    # target = [1.5, 0.5, 1.5708]    # walk to this stance centre instead (gzmp.planning)
+    # replan = [{ at = 3.0, target = [1.0, -0.5, 0.0] }]   # new targets mid-walk
 
     [generator]                      # the pattern generator
     model = "general"                # or "table_cart"
@@ -27,6 +29,7 @@ predicted)::
     feedback = "off"                 # "off", "raw" (the paper) or "filtered"
     push = { force = 5.0, angle = 0.0, start = 2.5, end = 2.8 }
     disturbance = { amplitude = 8.0, period = 0.005, probability = 0.5, seed = 0 }
+    stepping = false                 # capture-point stepping (gzmp.replanning)
 
     [controller]                     # overrides of gzmp.controller_defaults()
     com_weight = 10.0
@@ -221,6 +224,7 @@ class WalkConfig:
     outside_support_limit: float = 0.1  # [s] ZMP off the planned support (or no contact): a fall
     foot_contact: str = "sole"  # "sole": boxes of the robot's sole size; "urdf": its foot shapes
     collisions: str = "none"  # the rest of the robot vs the ground: "none" or "all" (URDF)
+    stepping: bool = False  # capture-point stepping: move the next foothold to catch a push
 
     def __post_init__(self) -> None:
         _require(
@@ -278,10 +282,32 @@ class Config:
             object.__setattr__(self, "plan", plan)
         object.__setattr__(self, "generator", self.generator.resolved(robot))
         object.__setattr__(self, "controller", dict(self.controller))
+        try:
+            self.planned()
+        except InvalidArgumentError as e:
+            raise ConfigError(f"{self.source}: [plan] {e}") from None
 
     def built_robot(self) -> Any:
         """The :class:`gzmp.Robot` walked (cached)."""
         return self.robot.build()
+
+    def step_limits(self) -> Any:
+        """The robot's step limits, resolved (:class:`gzmp.robots.StepLimits`)."""
+        return self.robot.step_limits.resolved(self.built_robot())
+
+    def planned(self) -> Any:
+        """The plan the walk follows: :attr:`plan` itself, or with ``[plan] target`` the
+        footsteps planned to it within the robot's step limits (a
+        :class:`gzmp.planning.StepPlan`, cached)."""
+        if self.plan is None or self.plan.target is None:
+            return self.plan
+        cached = self.__dict__.get("_planned")
+        if cached is None:
+            from gzmp.planning import plan_to_target
+
+            cached = plan_to_target(self.plan.parametric, self.plan.target, self.step_limits())
+            object.__setattr__(self, "_planned", cached)
+        return cached
 
     def experiment(self) -> Config:
         """This configuration, checked as a closed-loop walk (what one field alone cannot

@@ -121,7 +121,9 @@ def soles_overlap(a: FloatArray, b: FloatArray, size: tuple[float, float], gap: 
 class StepRegion:
     """Where one step may land, in step space: ``dx`` forward and ``dy`` towards the swinging
     foot's side, both in the frame of the standing foot, and ``dyaw`` (positive: the swinging
-    foot turns away from the standing one). From resolved :class:`gzmp.robots.StepLimits`;
+    foot turns away from the standing one); a box, or (``ellipse``) the ellipsoid through the
+    box's extremes centred on ``(0, width, 0)``, so a step cannot be long, wide and turning at
+    once. From resolved :class:`gzmp.robots.StepLimits`;
     ``forward`` and ``backward`` may be shortened to a walk's stride (:meth:`for_walk`)."""
 
     forward: float
@@ -159,12 +161,13 @@ class StepRegion:
             self, forward=min(self.forward, stride), backward=min(self.backward, stride)
         )
 
-    def _scale(self, dx: float, dy: float) -> float:
-        """(dx/a)² + ((dy − width)/b)² with the semi-axes of dx's and dy's quadrant."""
+    def _scale(self, dx: float, dy: float, dyaw: float) -> float:
+        """(dx/a)² + ((dy − width)/b)² + (dyaw/turn)² with the semi-axes of the octant."""
         a = self.forward if dx >= 0 else self.backward
         u = dy - self.width
         b = (self.outward - self.width) if u >= 0 else (self.width - self.inward)
-        return (dx / a) ** 2 + ((u / b) ** 2 if b > 0 else (0.0 if u == 0 else math.inf))
+        lateral = (u / b) ** 2 if b > 0 else (0.0 if u == 0 else math.inf)
+        return (dx / a) ** 2 + lateral + (dyaw / self.turn) ** 2
 
     def violation(self, dx: float, dy: float, dyaw: float, tol: float = 1e-9) -> str | None:
         """What a step breaks (a message naming the limit), or None inside the region."""
@@ -178,25 +181,26 @@ class StepRegion:
             return f"stance width {dy:.4f} m is below inward = {self.inward} m"
         if abs(dyaw) > self.turn + tol:
             return f"heading change {abs(dyaw):.4f} rad exceeds turn = {self.turn} rad"
-        if self.ellipse and self._scale(dx, dy) > 1.0 + 1e-6:
+        if self.ellipse and self._scale(dx, dy, dyaw) > 1.0 + 1e-6:
             return (
-                f"step (dx {dx:.4f} m, width {dy:.4f} m) lies outside the ellipse of the step "
-                f"limits (forward {self.forward}, backward {self.backward}, inward "
-                f"{self.inward}, outward {self.outward}, width {self.width} m)"
+                f"step (dx {dx:.4f} m, width {dy:.4f} m, turn {dyaw:.4f} rad) lies outside the "
+                f"ellipsoid of the step limits (forward {self.forward}, backward "
+                f"{self.backward}, inward {self.inward}, outward {self.outward}, width "
+                f"{self.width} m, turn {self.turn} rad)"
             )
         return None
 
     def clip(self, dx: float, dy: float, dyaw: float) -> tuple[float, float, float]:
         """The step ``(dx, dy, dyaw)`` moved into the region (the heading clamped, then the
-        box, then radially towards the nominal step for the ellipse)."""
+        box, then radially towards the nominal step ``(0, width, 0)`` for the ellipsoid)."""
         dyaw = min(max(dyaw, -self.turn), self.turn)
         dx = min(max(dx, -self.backward), self.forward)
         dy = min(max(dy, self.inward), self.outward)
         if self.ellipse:
-            r = self._scale(dx, dy)
+            r = self._scale(dx, dy, dyaw)
             if r > 1.0:
                 k = 1.0 / math.sqrt(r) * (1.0 - 1e-12)
-                dx, dy = dx * k, self.width + (dy - self.width) * k
+                dx, dy, dyaw = dx * k, self.width + (dy - self.width) * k, dyaw * k
         return dx, dy, dyaw
 
 

@@ -34,12 +34,12 @@ from gzmp.progress import ProgressBar
 
 __all__ = [
     "EXPERIMENTS",
-    "simulated_feet",
     "experiment",
     "metrics",
     "run",
     "run_experiment",
     "save_log",
+    "simulated_feet",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -103,25 +103,62 @@ def _progress(bar: ProgressBar) -> Callable[[int, int], bool] | None:
 
 
 def run(
-    name: str, *, progress: bool | None = False, base: Config | None = None, **overrides: Any
+    name: str,
+    *,
+    progress: bool | None = False,
+    base: Config | None = None,
+    replan: Callable[..., Any] | None = None,
+    **overrides: Any,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Runs experiment ``name`` (a key of :data:`EXPERIMENTS`) on ``base`` with ``overrides``
     (see :func:`experiment`); returns the log (arrays at the simulator's period, see
     ``gzmp._gzmp.walk``, plus the settings) and the metrics (:func:`metrics`).
-    ``progress``: a progress bar on stderr (None: only when stderr is a terminal)."""
-    return run_experiment(experiment(name, base, **overrides), progress=progress)
+    ``progress``: a progress bar on stderr (None: only when stderr is a terminal); ``replan``:
+    see :func:`run_experiment`."""
+    return run_experiment(experiment(name, base, **overrides), progress=progress, replan=replan)
+
+
+def _replanning_plan(plan: Any, schedule: tuple[dict[str, Any], ...], dt: float) -> Any:
+    """``plan`` as a :class:`gzmp.planning.StepPlan`, standing at the end at least until one
+    generator period after the last scheduled replan (so that it can take place)."""
+    import dataclasses
+    import math
+
+    from gzmp.planning import StepPlan
+
+    steps = plan if isinstance(plan, StepPlan) else StepPlan.from_plan(plan)
+    last = max((e["at"] for e in schedule), default=-math.inf)
+    if last > steps.duration - 2 * dt:
+        extra = math.ceil((last - steps.duration) / dt + 2) * dt
+        steps = dataclasses.replace(steps, end_duration=steps.end_duration + extra)
+    return steps
 
 
 def run_experiment(
-    config: Config, *, progress: bool | None = False, raise_on_fall: bool = False
+    config: Config,
+    *,
+    progress: bool | None = False,
+    raise_on_fall: bool = False,
+    replan: Callable[..., Any] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Runs the closed-loop walk of ``config`` (e.g. :func:`experiment`, or a configuration
     file's, :func:`gzmp.config.load`); returns ``(log, metrics)`` as :func:`run` does. A fall
     ends the walk and is reported in the metrics (``fell``, ``fell_at_s``, ``stop_reason``),
-    or raised as :class:`gzmp.errors.RobotFellError` with ``raise_on_fall``."""
+    or raised as :class:`gzmp.errors.RobotFellError` with ``raise_on_fall``.
+
+    The walk follows ``config.planned()`` (the footsteps to ``[plan] target`` when set). It
+    replans (:class:`gzmp.replanning.Replanner`) at the times of ``[plan] replan``, whenever
+    ``replan(state, replanner)`` returns a target ``(x, y, yaw)`` or footholds ``(M, 3)``, and
+    with ``[walk] stepping`` to catch pushes; the log then holds ``plan`` (the plan walked, a
+    :class:`gzmp.planning.StepPlan`) and ``replans`` (time, reason, target, footholds)."""
+    from gzmp.replanning import Replanner, Stepping
+
     cfg = config.experiment()
     robot = cfg.built_robot()
-    plan, w, g = cfg.plan, cfg.walk, cfg.generator
+    plan, w, g = cfg.planned(), cfg.walk, cfg.generator
+    replanning = bool(cfg.plan.replan) or w.stepping or replan is not None
+    if replanning:
+        plan = _replanning_plan(plan, cfg.plan.replan, g.dt)
     gen = g.build()
     zmp_ref = plan.zmp_reference(g.dt)
     kwargs: dict[str, Any] = {}
@@ -164,16 +201,28 @@ def run_experiment(
             link=robot.base_link,
         )
     feet = plan.swing_trajectories(w.sim_dt)
+    replanner = None
+    if replanning:
+        replanner = Replanner(
+            robot, plan, gen, w.sim_dt, cfg.step_limits(),
+            schedule=[(e["at"], e["target"]) for e in cfg.plan.replan], callback=replan,
+            stepping=Stepping() if w.stepping else None,
+            prediction=pred if w.predicted else None,
+        )  # fmt: skip
     bar = ProgressBar(cfg.name, enabled=progress)
     try:
         log = walk(
             robot, gen, sim, zmp_ref, feet.left, feet.right, g.com_height,
             feedback=w.feedback, cutoff=w.cutoff, single_support_only=w.single_support_only,
             controller=controller, progress=_progress(bar),
-            support_limit=w.outside_support_limit, **kwargs,
+            support_limit=w.outside_support_limit, replan=replanner, **kwargs,
         )  # fmt: skip
     finally:
         bar.close()
+    log["plan"] = replanner.plan if replanner is not None else plan
+    if replanner is not None:
+        for event, made in zip(log["replans"], replanner.events, strict=True):
+            event["target"], event["footholds"] = made["target"], made["footholds"]
     settings = cfg.to_dict()
     settings["controller"] = {**controller_defaults(), **controller}
     log["settings"] = settings
@@ -194,6 +243,14 @@ def save_log(log: dict[str, Any], path: str | os.PathLike[str]) -> None:
     arrays = {k: np.asarray(v) for k, v in log.items() if isinstance(v, np.ndarray)}
     arrays["fell_at"] = np.asarray(np.nan if log["fell_at"] is None else log["fell_at"])
     arrays["settings_json"] = np.asarray(json.dumps(log["settings"]))
+    if "plan" in log:  # the footholds walked (replans included) and the replans
+        steps = log["plan"].footsteps()
+        arrays["footstep_position"] = steps.position
+        arrays["footstep_yaw"] = steps.yaw
+        arrays["footstep_side"] = steps.side
+        arrays["footstep_time"] = steps.time
+        arrays["replan_time"] = np.array([r["time"] for r in log.get("replans", [])], dtype=float)
+        arrays["replans_json"] = np.asarray(json.dumps(log.get("replans", [])))
     np.savez_compressed(path, **arrays)
 
 
@@ -241,13 +298,15 @@ def metrics(log: Mapping[str, Any], config: Config) -> dict[str, Any]:
         "stop_reason": log["stop_reason"],
         "outside_support_max_s": outside_s,
         "simulated_s": simulated,
-        "planned_s": config.plan.duration,
+        "planned_s": log["plan"].duration if "plan" in log else config.planned().duration,
         "wall_s": log["wall_seconds"],
         "real_time_factor": simulated / log["wall_seconds"] if log["wall_seconds"] > 0 else None,
         "max_base_residual": log["max_base_residual"],
         "seed": w.disturbance.seed,
         "disturbance_period_s": w.disturbance.period if w.disturbance.amplitude else None,
     }
+    if log.get("replans"):
+        out["replans"] = [{"time_s": r["time"], "reason": r["reason"]} for r in log["replans"]]
     if w.push.force:
         p = w.push
         out["push"] = {

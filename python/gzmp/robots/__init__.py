@@ -100,8 +100,8 @@ class StepLimits:
     (x forward, y towards the swinging foot's side): ``-backward <= dx <= forward``,
     ``inward <= dy <= outward`` (the distance between the sole centres, side to side) and
     ``|d yaw| <= turn``. ``shape = "ellipse"`` (the default) also cuts the corners: the step
-    lies in the ellipse through those extremes centred on the nominal width ``width``, so a
-    long step cannot also be a wide one. Unset values (None) are derived from the robot
+    lies in the ellipsoid through those extremes centred on (0, ``width``, 0), so a long step
+    cannot also be a wide or a turning one. Unset values (None) are derived from the robot
     (:meth:`resolved`): forward 0.4, backward 0.25 and widening 0.15 leg lengths, inward 1.1
     sole widths, turn 0.4 rad, width the posture's step width."""
 

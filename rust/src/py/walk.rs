@@ -13,7 +13,9 @@ use super::simulator::PySimulator;
 use crate::control::{Controller, ControllerSettings, TaskGains};
 use crate::pattern::Generator;
 use crate::walk::support::MAX_VERTICES;
-use crate::walk::{walk, FootPlan, Polygon, WalkOptions, WalkPlan, ZmpFeedback};
+use crate::walk::{
+    walk_replanning, FootPlan, PlanTail, Polygon, WalkOptions, WalkPlan, WalkState, ZmpFeedback,
+};
 
 /// A foot plan from an object with the attributes of `gzmp.footsteps.FootTrajectory`.
 fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<FootPlan> {
@@ -63,6 +65,73 @@ fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<Foo
         )?,
         contact: contact.data.iter().map(|&c| c != 0.0).collect(),
         position,
+    })
+}
+
+/// The state a replan callback gets, as a dict (arrays as numpy).
+fn state_dict<'py>(py: Python<'py>, s: &WalkState<'_>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("sample", s.sample)?;
+    d.set_item("time", s.time)?;
+    d.set_item("com", array(py, &s.com, &[3])?)?;
+    d.set_item("com_velocity", array(py, &s.com_velocity, &[3])?)?;
+    d.set_item("zmp", array(py, &s.zmp, &[2])?)?;
+    d.set_item("pattern", array(py, s.pattern, &[s.pattern.len()])?)?;
+    d.set_item("error_sum", array(py, &s.error_sum, &[2])?)?;
+    d.set_item("ratio", s.ratio)?;
+    Ok(d)
+}
+
+/// A plan tail from what a replan callback returned (a mapping, see `gzmp._gzmp.pyi`).
+fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<PlanTail> {
+    let d = obj.cast::<PyDict>().map_err(|_| {
+        invalid(
+            py,
+            "a replan callback must return None or a dict {start, zmp_ref, left, right, ...}"
+                .into(),
+        )
+    })?;
+    let item = |name: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(name)?
+            .filter(|o| !o.is_none())
+            .ok_or_else(|| invalid(py, format!("the replan has no {name:?}")))
+    };
+    let zmp_ref = to_rows::<2>(py, &item("zmp_ref")?, "replan zmp_ref", None)?;
+    let m = zmp_ref.len();
+    let optional = |name: &str| -> PyResult<Option<Vec<[f64; 2]>>> {
+        match d.get_item(name)?.filter(|o| !o.is_none()) {
+            Some(o) => Ok(Some(to_rows::<2>(
+                py,
+                &o,
+                &format!("replan {name}"),
+                Some(m),
+            )?)),
+            None => Ok(None),
+        }
+    };
+    let start = item("start")?
+        .extract::<usize>()
+        .map_err(|_| invalid(py, "the replan's start must be a sample index >= 0".into()))?;
+    let state = match d.get_item("state")?.filter(|o| !o.is_none()) {
+        Some(o) => Some(to_table(py, &o, "replan state", None, 1)?),
+        None => None,
+    };
+    let reason = match d.get_item("reason")?.filter(|o| !o.is_none()) {
+        Some(o) => o.str()?.to_string(),
+        None => "replan".into(),
+    };
+    Ok(PlanTail {
+        start,
+        zmp_offset: optional("zmp_offset")?,
+        ham_known: optional("ham_known")?,
+        ham_known_rate: optional("ham_known_rate")?,
+        feet: [
+            foot_plan(py, &item("left")?, "replan left")?,
+            foot_plan(py, &item("right")?, "replan right")?,
+        ],
+        state,
+        reason,
+        zmp_ref,
     })
 }
 
@@ -174,7 +243,8 @@ pub fn py_support_polygon<'py>(
                     zmp_offset = None, ham_known = None, ham_known_rate = None,
                     feedback = "off", cutoff = 20.0, single_support_only = true,
                     controller = None, fall_height_ratio = 0.7, fall_tilt = 0.7,
-                    initial_penetration = 1e-4, support_limit = None, progress = None))]
+                    initial_penetration = 1e-4, support_limit = None, progress = None,
+                    replan = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn py_walk<'py>(
     py: Python<'py>,
@@ -197,6 +267,7 @@ pub fn py_walk<'py>(
     initial_penetration: f64,
     support_limit: Option<f64>,
     progress: Option<Py<PyAny>>,
+    replan: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let zmp_ref = to_rows::<2>(py, zmp_ref, "zmp_ref", None)?;
     let n_g = zmp_ref.len();
@@ -230,11 +301,13 @@ pub fn py_walk<'py>(
     let gains = generator.shared_gains();
     let robot = robot.shared();
     let mut callback_error: Option<PyErr> = None;
+    let mut replan_error: Option<PyErr> = None;
     let log = {
         let sim = &mut *sim;
         let callback_error = &mut callback_error;
+        let replan_slot = &mut replan_error;
         let robot = robot.clone();
-        guarded_detached(py, move || {
+        let outcome = guarded_detached(py, move || {
             let mut controller = Controller::new(&robot, settings)?;
             let mut gen = Generator::from_gains(gains);
             let mut report = |done: usize, total: usize| -> bool {
@@ -247,7 +320,33 @@ pub fn py_walk<'py>(
                     }
                 })
             };
-            walk(
+            // The replan callback: a Python error (raised or in what it returned) stops the
+            // walk and is raised as it is.
+            let mut replanner = |state: &WalkState<'_>| -> crate::Result<Option<PlanTail>> {
+                let Some(cb) = &replan else { return Ok(None) };
+                Python::attach(|py| {
+                    let result = state_dict(py, state)
+                        .and_then(|d| cb.call1(py, (d,)))
+                        .and_then(|r| {
+                            let r = r.into_bound(py);
+                            if r.is_none() {
+                                Ok(None)
+                            } else {
+                                plan_tail(py, &r).map(Some)
+                            }
+                        });
+                    result.map_err(|e| {
+                        *replan_slot = Some(e);
+                        crate::Error::Internal("the replan callback failed".into())
+                    })
+                })
+            };
+            let replanner_ref: Option<&mut dyn crate::walk::Replanner> = if replan.is_some() {
+                Some(&mut replanner)
+            } else {
+                None
+            };
+            walk_replanning(
                 &robot,
                 &mut gen,
                 &mut controller,
@@ -255,8 +354,14 @@ pub fn py_walk<'py>(
                 &plan,
                 &options,
                 &mut report,
+                replanner_ref,
             )
-        })?
+        });
+        outcome
+    };
+    let log = match (log, replan_error) {
+        (Err(_), Some(e)) => return Err(e),
+        (log, _) => log?,
     };
     drop(sim);
     if let Some(e) = callback_error {
@@ -303,5 +408,16 @@ pub fn py_walk<'py>(
     d.set_item("fell_at", log.fell_at)?;
     d.set_item("stop_reason", log.stop_reason)?;
     d.set_item("wall_seconds", log.wall_seconds)?;
+    let replans = pyo3::types::PyList::empty(py);
+    for r in &log.replans {
+        let e = PyDict::new(py);
+        e.set_item("time", r.time)?;
+        e.set_item("sample", r.sample)?;
+        e.set_item("start", r.start)?;
+        e.set_item("rebased", r.rebased)?;
+        e.set_item("reason", &r.reason)?;
+        replans.append(e)?;
+    }
+    d.set_item("replans", replans)?;
     Ok(d)
 }

@@ -1,5 +1,6 @@
 //! The log of a walk, at the simulator's period (row-major arrays).
 
+use super::replan::ReplanEvent;
 use super::support::MAX_VERTICES;
 
 /// The log of a walk at the simulator's period (N ≤ N_s samples, row-major arrays).
@@ -60,6 +61,8 @@ pub struct WalkLog {
     pub stop_reason: Option<String>,
     /// Wall time of the loop [s].
     pub wall_seconds: f64,
+    /// The replans taken, in time order.
+    pub replans: Vec<ReplanEvent>,
 }
 
 /// Width of one row of [`WalkLog::support_polygon`].

@@ -10,22 +10,28 @@
 //! * [`plan`]: what the loop follows (ZMP reference, known momentum, sole trajectories).
 //! * [`options`]: feedback and fall settings.
 //! * [`support`]: the support polygon and the distance to its edge.
+//! * [`replan`]: new footsteps mid-walk ([`walk_replanning`]).
 
 pub mod fall;
 pub mod feedback;
 pub mod log;
 pub mod options;
 pub mod plan;
+pub mod replan;
 pub mod support;
 
 pub use log::WalkLog;
 pub use options::{WalkOptions, ZmpFeedback};
 pub use plan::{FootPlan, WalkPlan};
+pub use replan::{PlanTail, ReplanEvent, Replanner, WalkState};
 pub use support::Polygon;
+
+use std::borrow::Cow;
 
 use crate::control::stance::{posture_guess, PlanPose, StanceSolver, StanceTasks};
 use crate::control::{Controller, Targets};
-use crate::dynamics::kinematics::{frame_placement, placements, yaw_rotation};
+use crate::dynamics::centroidal::centroidal_momentum;
+use crate::dynamics::kinematics::{frame_placement, placements, velocities, yaw_rotation};
 use crate::dynamics::spatial::{M3, V3};
 use crate::dynamics::Data;
 use crate::error::{Error, Result};
@@ -135,6 +141,34 @@ pub fn walk(
     options: &WalkOptions,
     progress: &mut dyn FnMut(usize, usize) -> bool,
 ) -> Result<WalkLog> {
+    walk_replanning(
+        robot, generator, controller, sim, plan, options, progress, None,
+    )
+}
+
+/// The measured COM and its velocity [m, m/s] of the state `q`, `v`.
+fn measured_com(robot: &Robot, data: &mut Data, q: &[f64], v: &[f64]) -> ([f64; 3], [f64; 3]) {
+    velocities(&robot.model, data, q, v);
+    let (h, com) = centroidal_momentum(&robot.model, data);
+    let vel = h.lin / robot.model.mass();
+    ([com.x, com.y, com.z], [vel.x, vel.y, vel.z])
+}
+
+/// [`walk`], with a `replanner` called at every generator sample before the generator consumes
+/// it; a tail it returns replaces the plan from its start on ([`replan`]) and is logged in
+/// [`WalkLog::replans`]. The plan's length may change: the walk runs to the end of the plan
+/// in force.
+#[allow(clippy::too_many_arguments)]
+pub fn walk_replanning(
+    robot: &Robot,
+    generator: &mut Generator,
+    controller: &mut Controller,
+    sim: &mut Simulator,
+    plan: &WalkPlan,
+    options: &WalkOptions,
+    progress: &mut dyn FnMut(usize, usize) -> bool,
+    mut replanner: Option<&mut dyn Replanner>,
+) -> Result<WalkLog> {
     let started = std::time::Instant::now();
     options.validate()?;
     let model = &robot.model;
@@ -156,11 +190,11 @@ pub fn walk(
     let sim_dt = sim.settings().dt;
     let gen_dt = generator.gains().config.dt;
     let general = generator.gains().config.model == ModelKind::General;
-    let n_g = plan.len();
-    let n_s = n_g * ratio;
+    let mut n_s = plan.len() * ratio;
+    let mut plan = Cow::Borrowed(plan);
 
     // Start: standing, generator at rest over p_d(0).
-    let q0 = initial_configuration(robot, plan, options.initial_penetration)?;
+    let q0 = initial_configuration(robot, &plan, options.initial_penetration)?;
     sim.reset(&q0, None)?;
     controller.reset(&q0)?;
     let nx = generator.gains().nx;
@@ -187,9 +221,50 @@ pub fn walk(
     let size = robot.soles[0].size;
     let (mut q, mut v) = (vec![0.0; nq], vec![0.0; nv]);
 
-    for n in 0..n_s {
+    let mut last_zmp = [f64::NAN; 2];
+    let mut n = 0;
+    while n < n_s {
         let k = n / ratio;
         if n % ratio == 0 {
+            if let Some(r) = replanner.as_deref_mut() {
+                sim.state_into(&mut q, &mut v)?;
+                let (com, com_velocity) = measured_com(robot, &mut data, &q, &v);
+                let online = generator.online();
+                let pattern = online.state().to_vec();
+                let state = WalkState {
+                    sample: k,
+                    time: sim.time(),
+                    com,
+                    com_velocity,
+                    zmp: last_zmp,
+                    pattern: &pattern,
+                    error_sum: online.error_sum(),
+                    ratio,
+                };
+                if let Some(tail) = r.replan(&state)? {
+                    let (start, m) = (tail.start, tail.zmp_ref.len());
+                    let rebase = tail.state.clone();
+                    let reason = tail.reason.clone();
+                    let offset = tail.zmp_offset.clone();
+                    let reference = tail.zmp_ref.clone();
+                    plan.to_mut().splice(tail, k, ratio, nx)?;
+                    let online = generator.online_mut();
+                    if let Some(x) = &rebase {
+                        let error_sum = online.error_sum();
+                        online.reset(Some(x), error_sum, false)?;
+                    }
+                    online.replace(start - k, &reference, offset.as_deref())?;
+                    online.truncate(start - k + m);
+                    n_s = plan.len() * ratio;
+                    log.replans.push(ReplanEvent {
+                        time: sim.time(),
+                        sample: k,
+                        start,
+                        rebased: rebase.is_some(),
+                        reason,
+                    });
+                }
+            }
             sample = Some(generator.step(feedback.value(plan.single_support(n)))?);
         }
         let pat = sample
@@ -238,6 +313,7 @@ pub fn walk(
             [f64::NAN; 2]
         };
         feedback.update(zmp);
+        last_zmp = zmp;
 
         // The planned support polygon: rebuilt only when the stance changes.
         let key = [0, 1].map(|i| {
@@ -302,6 +378,7 @@ pub fn walk(
             log.stop_reason = Some(format!("stopped at t = {:.3} s by the caller", t + sim_dt));
             break;
         }
+        n += 1;
     }
     log.effort_clamped = sim.clamp_counts().to_vec();
     log.wall_seconds = started.elapsed().as_secs_f64();

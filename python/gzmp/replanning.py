@@ -1,0 +1,392 @@
+"""Replanning a closed-loop walk: new targets or footholds at any time, and capture-point
+stepping for push recovery.
+
+A :class:`Replanner` is the callback the Rust loop (``gzmp._gzmp.walk(replan=...)``) calls at
+every generator sample. It holds the plan in force (a :class:`gzmp.planning.StepPlan`) and,
+when a replan is due, plans new footholds with :mod:`gzmp.planning` and hands the loop the new
+tail: the ZMP reference from the sample about to be consumed, the sole trajectories from the
+matching simulator step and, when the walk previews the legs' predicted momentum, the
+prediction for the tail (iterated with a copy of the generator started from its current state,
+as :func:`gzmp.prediction.plan_with_predicted_momentum` does for a whole plan). What the robot
+stands on stays; a swing in the air is retargeted from where it is (continuous position,
+velocity, acceleration); the generator takes the tail through ``replace``, so COM and ZMP
+reference stay continuous. Replans come from
+
+* a schedule: ``(at, target)`` or ``(at, footholds)`` pairs (a configuration's
+  ``[plan] replan = [{ at = 3.0, target = [x, y, yaw] }, …]``), or :meth:`Replanner.at`;
+* a callback ``callback(state, replanner)`` returning None, a target ``(x, y, yaw)`` or
+  footholds ``(M, 3)``;
+* capture-point stepping (``[walk] stepping = true``, :class:`Stepping`).
+
+**What stepping is, honestly.** A capture-point step adjustment on top of the preview
+controller, not a model-predictive step planner. At each generator sample the divergent
+component of motion of the simulated robot, ξ = c + ċ/ω (ω = √(g/z_c), c and ċ the measured
+COM and velocity), is compared with the pattern's, ξ_p = r + ṙ/ω. Under the linear inverted
+pendulum the difference grows as e^{ωt} while the ZMP stays at the stance foot, so when the
+difference expected at the next touchdown exceeds :attr:`Stepping.threshold`, the next
+foothold is moved by it (and the touchdown brought forward when the swing can still be
+shortened, which slows the growth), clipped to the robot's step limits; the steps after it are
+replanned to the walk's goal, and the pattern is re-based on the measured COM position and
+velocity (its ZMP kept), so the preview controller plans from where the robot is. Its limits:
+the step limits bound what one step can absorb (biped12's legs reach only ~0.16 m at its COM
+height), the timing change is bounded by the swing already under way, the ankle torque and the
+angular momentum are left to the whole-body controller, and nothing here plans over more than
+the next step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gzmp.errors import InvalidArgumentError, ReplanError
+from gzmp.footsteps import LEFT
+from gzmp.planning import (
+    StepPlan,
+    StepRegion,
+    footholds_from,
+    from_step,
+    plan_footsteps,
+    to_step,
+)
+from gzmp.robots import StepLimits
+
+__all__ = ["Replanner", "Stepping"]
+
+FloatArray = NDArray[np.float64]
+Callback = Callable[[dict[str, Any], "Replanner"], Any]
+
+
+@dataclass(frozen=True)
+class Stepping:
+    """Settings of the capture-point stepping (module docstring).
+
+    Attributes:
+        threshold: [m] DCM error expected at the next touchdown that moves the foothold.
+        min_swing: [s] the shortest swing left after a replan: a swing is brought forward to
+            land no sooner than this after the replan (and not moved at all with less left).
+        cooldown: [s] least time between two stepping replans.
+    """
+
+    threshold: float = 0.02
+    min_swing: float = 0.15
+    cooldown: float = 0.03
+
+    def __post_init__(self) -> None:
+        for name in ("threshold", "min_swing", "cooldown"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InvalidArgumentError(f"stepping {name} must be positive, got {value!r}")
+
+
+def _target(value: Any, where: str) -> FloatArray:
+    target = np.asarray(value, dtype=float).reshape(-1)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise ReplanError(f"{where}: a target is [x, y, yaw] (3 finite numbers), got {value!r}")
+    return target
+
+
+class Replanner:
+    """The replan callback of a closed-loop walk (module docstring).
+
+    Args:
+        robot: the :class:`gzmp.Robot` walked.
+        plan: the plan the walk starts with (a :class:`gzmp.planning.StepPlan`).
+        generator: the walk's :class:`gzmp.Generator` (copied for the momentum prediction).
+        sim_dt: [s] the simulator period.
+        limits: the robot's resolved :class:`gzmp.robots.StepLimits`.
+        schedule: ``(at, target)`` or ``(at, footholds (M, 3))`` pairs, ``at`` [s].
+        callback: ``callback(state, replanner)`` → None, a target or footholds.
+        stepping: :class:`Stepping` settings, or None (off).
+        prediction: the walk's predicted momentum (``gzmp.predict_momentum``'s dict for
+            ``plan``) when it previews it: replans then predict the momentum of their tail.
+        goal: the stance centre ``[x, y, yaw]`` the walk heads for (default: the plan's
+            final one).
+        min_swing_left: [s] a swing in the air with less to go lands as planned.
+        tolerance, max_passes: of the tail's momentum prediction.
+    """
+
+    def __init__(
+        self,
+        robot: Any,
+        plan: StepPlan,
+        generator: Any,
+        sim_dt: float,
+        limits: StepLimits,
+        *,
+        schedule: Sequence[tuple[float, Any]] = (),
+        callback: Callback | None = None,
+        stepping: Stepping | None = None,
+        prediction: dict[str, Any] | None = None,
+        goal: Any = None,
+        min_swing_left: float | None = None,
+        tolerance: float = 1e-4,
+        max_passes: int = 6,
+    ) -> None:
+        self.robot = robot
+        self.plan = plan
+        self.generator = generator
+        self.dt = float(generator.dt)
+        self.sim_dt = float(sim_dt)
+        self.ratio = round(self.dt / self.sim_dt)
+        self.limits = limits
+        self.region = StepRegion.of(limits)
+        self.callback = callback
+        self.stepping = stepping
+        self.min_swing_left = (
+            0.3 * plan.single_support if min_swing_left is None else float(min_swing_left)
+        )
+        self.tolerance = tolerance
+        self.max_passes = max_passes
+        self.goal = _target(goal, "goal") if goal is not None else self._final_centre(plan)
+        self.events: list[dict[str, Any]] = []
+        """Every replan made: ``time`` [s], ``reason``, ``target`` (or None), ``footholds``."""
+        self._pending: list[tuple[float, Any]] = []
+        self._now = 0.0
+        self._last_step = -math.inf
+        self._known = None
+        if prediction is not None:
+            self._known = {
+                key: np.asarray(prediction[key]) for key in ("zmp_offset", "ham", "ham_rate", "q")
+            }
+        for at, what in schedule:
+            self.at(at, what)
+
+    # ------------------------------------------------------------------ schedule
+
+    @staticmethod
+    def _final_centre(plan: StepPlan) -> FloatArray:
+        s = plan.steps
+        return np.array([*(0.5 * (s.position[-1] + s.position[-2])), 0.5 * (s.yaw[-1] + s.yaw[-2])])
+
+    def at(self, time: float, what: Any) -> None:
+        """Schedules a replan at ``time`` [s]: to a target ``(x, y, yaw)`` or to footholds
+        ``(M, 3)``. A time before the walk's present is a :class:`~gzmp.errors.ReplanError`
+        (a replan into the past)."""
+        time = float(time)
+        if not math.isfinite(time) or time < self._now - 1e-9:
+            raise ReplanError(
+                f"a replan at t = {time} s is in the past: the walk is at t = {self._now:.3f} s"
+            )
+        self._pending.append((time, what))
+        self._pending.sort(key=lambda e: e[0])
+
+    @property
+    def last_scheduled(self) -> float:
+        """[s] time of the last pending scheduled replan (-inf without)."""
+        return max((at for at, _ in self._pending), default=-math.inf)
+
+    # ------------------------------------------------------------------ the callback
+
+    def __call__(self, state: dict[str, Any]) -> dict[str, Any] | None:
+        t = float(state["time"])
+        self._now = t
+        due = [e for e in self._pending if e[0] <= t + 1e-9]
+        if due:
+            self._pending = [e for e in self._pending if e[0] > t + 1e-9]
+            _, what = due[-1]
+            return self._replan(state, what, f"scheduled at {due[-1][0]:g} s")
+        if self.callback is not None:
+            what = self.callback(state, self)
+            if what is not None:
+                return self._replan(state, what, "callback")
+        if self.stepping is not None:
+            return self._step(state)
+        return None
+
+    def _replan(self, state: dict[str, Any], what: Any, why: str) -> dict[str, Any]:
+        t = float(state["time"])
+        if isinstance(what, StepPlan):
+            return self._tail(state, what, why, None, None)
+        arr = np.asarray(what, dtype=float)
+        if arr.shape == (3,):
+            self.goal = _target(arr, why)
+            poses = footholds_from(
+                self.plan, t, self.goal, self.limits, min_swing_left=self.min_swing_left
+            )
+            reason = f"{why}: target ({arr[0]:.3g} m, {arr[1]:.3g} m, {arr[2]:.3g} rad)"
+            target = self.goal.tolist()
+        elif arr.ndim == 2 and arr.shape[1] == 3:
+            poses = arr
+            if len(poses) >= 2:
+                self.goal = np.array(
+                    [*(0.5 * (poses[-1, :2] + poses[-2, :2])), 0.5 * (poses[-1, 2] + poses[-2, 2])]
+                )
+            reason = f"{why}: {len(poses)} footholds"
+            target = None
+        else:
+            raise ReplanError(
+                f"{why}: a replan is a target [x, y, yaw], footholds (M, 3) or a StepPlan, got "
+                f"an array of shape {arr.shape}"
+            )
+        new = self.plan.replanned(t, poses, min_swing_left=self.min_swing_left)
+        self._check_limits(new, t)
+        return self._tail(state, new, reason, target, None)
+
+    def _check_limits(self, plan: StepPlan, t: float) -> None:
+        """Every new foothold within the step limits (explicit ones are the caller's)."""
+        s = plan.steps
+        first = plan.stance_at(t, self.min_swing_left)["keep"]
+        first = min(first, len(s))
+        for k in range(max(first, 2), len(s)):
+            support = np.array([*s.position[k - 1], s.yaw[k - 1]])
+            landing = np.array([*s.position[k], s.yaw[k]])
+            why = self.region.violation(*to_step(support, int(s.side[k]), landing))
+            if why is not None:
+                raise ReplanError(f"replanned footstep {k} breaks the step limits: {why}")
+
+    # ------------------------------------------------------------------ stepping
+
+    def _step(self, state: dict[str, Any]) -> dict[str, Any] | None:
+        st = self.stepping
+        assert st is not None
+        t = float(state["time"])
+        if t - self._last_step < st.cooldown:
+            return None
+        g, zc = float(self.robot.gravity), float(self.generator.com_height)
+        omega = math.sqrt(g / zc)
+        c, cd = np.asarray(state["com"])[:2], np.asarray(state["com_velocity"])[:2]
+        x = np.asarray(state["pattern"])
+        xi_m, xi_p = c + cd / omega, x[:2] + x[2:4] / omega
+        plan = self.plan
+        at = plan.stance_at(t, st.min_swing)
+        s = plan.steps
+        k = at["swinging"] if at["swinging"] >= 0 else at["keep"]
+        if k >= len(s):  # no step left to move
+            return None
+        support = s.position[k - 1]
+        touchdown = float(s.time[k]) if at["swinging"] >= 0 else at["liftoff"] + plan.single_support
+        left = touchdown - t
+        grow = math.exp(omega * left)
+        expected = (xi_m - xi_p) * grow
+        if np.hypot(*expected) < st.threshold:
+            return None
+        new_td = touchdown
+        if at["swinging"] >= 0:  # land sooner: the error grows for less time
+            new_td = max(t + st.min_swing, min(touchdown, t + st.min_swing))
+            new_td = round(new_td / self.dt) * self.dt
+        xi_td = support + (xi_m - support) * math.exp(omega * (new_td - t))
+        xi_nominal = support + (xi_p - support) * grow
+        aim = s.position[k] + xi_td - xi_nominal
+        stand = np.array([*support, s.yaw[k - 1]])
+        side = int(s.side[k])
+        step = self.region.clip(*to_step(stand, side, np.array([*aim, s.yaw[k]])))
+        landing = from_step(stand, side, step)
+        rest, _ = plan_footsteps(
+            *((landing, stand) if side == LEFT else (stand, landing)),
+            self.goal,
+            self.limits,
+            stride=plan.stride,
+            step_width=plan.step_width,
+            sole_size=(plan.foot_length, plan.foot_width),
+            first_swing="right" if side == LEFT else "left",
+        )
+        poses = np.vstack([landing[None, :], rest])
+        if at["swinging"] >= 0:
+            new = plan.replanned(
+                t, poses, touchdown=new_td if new_td != touchdown else None,
+                min_swing_left=st.min_swing,
+            )  # fmt: skip
+        else:
+            new = plan.replanned(t, poses, min_swing_left=st.min_swing)
+        moved = landing[:2] - s.position[k]
+        reason = (
+            f"stepping: DCM error {1e3 * np.hypot(*(xi_m - xi_p)):.0f} mm "
+            f"({1e3 * np.hypot(*expected):.0f} mm at touchdown); footstep {k} moved "
+            f"({1e3 * moved[0]:+.0f}, {1e3 * moved[1]:+.0f}) mm, touchdown {new_td - touchdown:+.3f} s"
+        )
+        rebase = x.copy()
+        rebase[:2] = c
+        rebase[2:4] = cd
+        acc = 6 if len(x) == 10 else 4
+        rebase[acc : acc + 2] += (g / zc) * (c - x[:2])  # the pattern's ZMP kept
+        self._last_step = t
+        return self._tail(state, new, reason, None, rebase)
+
+    # ------------------------------------------------------------------ the tail
+
+    def _tail(
+        self,
+        state: dict[str, Any],
+        plan: StepPlan,
+        reason: str,
+        target: list[float] | None,
+        rebase: FloatArray | None,
+    ) -> dict[str, Any]:
+        k = int(state["sample"])
+        zmp_ref = plan.zmp_reference(self.dt, start=k)
+        feet = plan.swing_trajectories(self.sim_dt, start=k * self.ratio)
+        if len(feet.time) != len(zmp_ref) * self.ratio:
+            raise ReplanError(
+                f"the replanned walk lasts {plan.duration} s, not a whole number of generator "
+                f"periods ({self.dt} s)"
+            )
+        tail: dict[str, Any] = {
+            "start": k, "zmp_ref": zmp_ref, "left": feet.left, "right": feet.right,
+            "reason": reason, "state": rebase,
+        }  # fmt: skip
+        if self._known is not None:
+            tail.update(self._predict(state, plan, zmp_ref, rebase))
+        self.plan = plan
+        s = plan.steps
+        self.events.append(
+            {
+                "time": float(state["time"]),
+                "reason": reason,
+                "target": target,
+                "footholds": np.column_stack([s.position, s.yaw]).tolist(),
+            }
+        )
+        return tail
+
+    def _predict(
+        self, state: dict[str, Any], plan: StepPlan, zmp_ref: FloatArray, rebase: FloatArray | None
+    ) -> dict[str, Any]:
+        """The legs' momentum predicted along the tail, iterated with the generator run on from
+        its current state (``gzmp.prediction``)."""
+        from gzmp._gzmp import predict_momentum
+
+        assert self._known is not None
+        k, m = int(state["sample"]), len(zmp_ref)
+        old = self._known["zmp_offset"][k:]
+        offset = np.empty((m, 2))
+        n = min(m, len(old))
+        offset[:n] = old[:n]
+        offset[n:] = old[-1] if len(old) else 0.0
+        feet = plan.swing_trajectories(self.dt, start=k)
+        x0 = np.asarray(state["pattern"] if rebase is None else rebase)
+        gen = self.generator.copy()
+        q_rows = self._known["q"]
+        q_guess = q_rows[min(k, len(q_rows) - 1)]
+        prediction: dict[str, Any] = {}
+        for _ in range(self.max_passes):
+            gen.reset(x0, error_sum=np.asarray(state["error_sum"]), clear_queue=True)
+            gen.push(zmp_ref, zmp_offset=offset)
+            com = np.array([gen.step().com for _ in range(m)])
+            prediction = predict_momentum(
+                self.robot,
+                np.column_stack([com, np.full(m, self.generator.com_height)]),
+                feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw,
+                self.dt, q_guess=q_guess,
+            )  # fmt: skip
+            change = float(np.abs(prediction["zmp_offset"] - offset).max())
+            offset = prediction["zmp_offset"]
+            if change < self.tolerance:
+                break
+        head = {key: value[:k] for key, value in self._known.items()}
+        self._known = {
+            "zmp_offset": np.concatenate([head["zmp_offset"], offset]),
+            "ham": np.concatenate([head["ham"], prediction["ham"]]),
+            "ham_rate": np.concatenate([head["ham_rate"], prediction["ham_rate"]]),
+            "q": np.concatenate([head["q"], prediction["q"]]),
+        }
+        return {
+            "zmp_offset": offset,
+            "ham_known": prediction["ham"],
+            "ham_known_rate": prediction["ham_rate"],
+        }
