@@ -2,6 +2,7 @@
 success rate under the paper's random disturbance over many seeds.
 
     python scripts/robustness.py --out results/robustness [--seeds 100] [--workers 2]
+        [--controllers "table_cart,table_cart + stepping"] [--levels 16,24]
 
 Writes ``robustness.json``, ``robustness.md`` (the README's tables) and ``robustness.png``.
 "Survives" means the walk ends without a fall (COM below 0.7 z_c, pelvis tilt over 0.7 rad, a
@@ -9,6 +10,8 @@ diverged simulation, or the measured ZMP outside the planned support polygon for
 The push acts on the pelvis at 2.5 s (single support on the right foot), forward (+x) or
 sideways (+y), for 0.1 s or 0.3 s; its largest survivable magnitude is bracketed by bisection to
 0.5 N. The random disturbance is footnote 4's (resampled every 5 ms with probability 0.5).
+"+ stepping" rows walk with capture-point stepping (``[walk] stepping = true``,
+``gzmp.replanning``).
 """
 
 from __future__ import annotations
@@ -25,19 +28,24 @@ import numpy as np
 
 from gzmp import walking
 
+STEPPING = {"walk.stepping": True}
 CONTROLLERS = {  # label: (experiment, overrides)
     "table_cart": ("table_cart", {}),
     "general (literal)": ("general", {"push": 0.0}),
     "general_predicted": ("general_predicted", {"push": 0.0}),
+    "table_cart + stepping": ("table_cart", STEPPING),
+    "general_predicted + stepping": ("general_predicted", {"push": 0.0, **STEPPING}),
 }
-RANDOM = {
-    "table_cart": "table_cart",
-    "general (literal)": "general_random",
-    "general_predicted": "general_predicted_random",
+RANDOM = {  # label: (experiment, overrides)
+    "table_cart": ("table_cart", {}),
+    "general (literal)": ("general_random", {}),
+    "general_predicted": ("general_predicted_random", {}),
+    "table_cart + stepping": ("table_cart", STEPPING),
+    "general_predicted + stepping": ("general_predicted_random", STEPPING),
 }
 DIRECTIONS = {"forward": 0.0, "sideways": math.pi / 2}
 DURATIONS = (0.1, 0.3)
-LEVELS = (8.0, 12.0, 16.0)
+LEVELS = (8.0, 12.0, 16.0, 24.0)
 PUSH_STEPS = 5  # walks of 5 steps (8 s) for the push tests: the push is at 2.5 s
 
 
@@ -79,7 +87,8 @@ def _push_task(args: tuple[str, str, float, float]) -> dict[str, Any]:
 
 def _random_task(args: tuple[str, float, int]) -> dict[str, Any]:
     label, level, seed = args
-    _, m = walking.run(RANDOM[label], random_amplitude=level, seed=seed)
+    name, base = RANDOM[label]
+    _, m = walking.run(name, **base, random_amplitude=level, seed=seed)
     return {
         "controller": label,
         "level_n": level,
@@ -97,22 +106,29 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=100)
     parser.add_argument("--workers", type=int, default=multiprocessing.cpu_count())
     parser.add_argument("--resolution", type=float, default=0.5, help="[N] of the bisection")
+    parser.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated")
+    parser.add_argument("--levels", default=",".join(f"{lv:g}" for lv in LEVELS))
     args = parser.parse_args()
+    controllers = [c.strip() for c in args.controllers.split(",")]
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown:
+        parser.error(f"unknown controller {unknown[0]!r}; known: {', '.join(CONTROLLERS)}")
+    levels = tuple(float(x) for x in args.levels.split(","))
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     push_jobs = [
-        (c, d, t, args.resolution) for c in CONTROLLERS for d in DIRECTIONS for t in DURATIONS
+        (c, d, t, args.resolution) for c in controllers for d in DIRECTIONS for t in DURATIONS
     ]
-    random_jobs = [(c, lv, s) for c in RANDOM for lv in LEVELS for s in range(args.seeds)]
+    random_jobs = [(c, lv, s) for c in controllers for lv in levels for s in range(args.seeds)]
     with multiprocessing.Pool(args.workers) as pool:
         pushes = pool.map(_push_task, push_jobs)
         t1 = time.perf_counter()
         randoms = pool.map(_random_task, random_jobs, chunksize=4)
     t2 = time.perf_counter()
     rates = []
-    for c in RANDOM:
-        for lv in LEVELS:
+    for c in controllers:
+        for lv in levels:
             rows = [r for r in randoms if r["controller"] == c and r["level_n"] == lv]
             ok = [r for r in rows if not r["fell"]]
             rates.append(
@@ -139,7 +155,7 @@ def main() -> None:
         "| controller | push | 0.1 s: largest survived [N] | 0.3 s: largest survived [N] |",
         "|---|---|---|---|",
     ]
-    for c in CONTROLLERS:
+    for c in controllers:
         for d in DIRECTIONS:
             cells = [
                 next(
@@ -158,12 +174,12 @@ def main() -> None:
             )
     md += [
         "",
-        f"| controller | {' | '.join(f'{lv:g} N' for lv in LEVELS)} |",
-        "|---|" + "---|" * len(LEVELS),
+        f"| controller | {' | '.join(f'{lv:g} N' for lv in levels)} |",
+        "|---|" + "---|" * len(levels),
     ]
-    for c in RANDOM:
+    for c in controllers:
         cells = [
-            next(r for r in rates if r["controller"] == c and r["level_n"] == lv) for lv in LEVELS
+            next(r for r in rates if r["controller"] == c and r["level_n"] == lv) for lv in levels
         ]
         md.append(
             f"| {c} | "
@@ -171,19 +187,24 @@ def main() -> None:
             + " |"
         )
     (out / "robustness.md").write_text("\n".join(md) + "\n")
-    _figure(pushes, rates, out / "robustness.png")
+    _figure(pushes, rates, controllers, out / "robustness.png")
     print("\n".join(md))
     print(f"pushes {t1 - t0:.0f} s, random {t2 - t1:.0f} s on {args.workers} workers")
 
 
-def _figure(pushes: list[dict[str, Any]], rates: list[dict[str, Any]], path: pathlib.Path) -> None:
+def _figure(
+    pushes: list[dict[str, Any]],
+    rates: list[dict[str, Any]],
+    controllers: list[str],
+    path: pathlib.Path,
+) -> None:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(11.0, 4.2), layout="constrained")
     ax_push, ax_rate = fig.subplots(1, 2)
     cases = [(d, t) for d in DIRECTIONS for t in DURATIONS]
-    width = 0.8 / len(CONTROLLERS)
-    for i, c in enumerate(CONTROLLERS):
+    width = 0.8 / len(controllers)
+    for i, c in enumerate(controllers):
         values = [
             next(
                 p["largest_survived_n"]
@@ -193,14 +214,17 @@ def _figure(pushes: list[dict[str, Any]], rates: list[dict[str, Any]], path: pat
             for d, t in cases
         ]
         ax_push.bar(np.arange(len(cases)) + i * width, values, width, label=c)
-    ax_push.set_xticks(np.arange(len(cases)) + width, [f"{d}\n{t} s" for d, t in cases])
+    ax_push.set_xticks(np.arange(len(cases)) + 0.4 - width / 2, [f"{d}\n{t} s" for d, t in cases])
     ax_push.set_ylabel("largest survived push [N]")
     ax_push.set_title("hip push at 2.5 s")
     ax_push.legend(fontsize="small")
-    for c in RANDOM:
+    for c in controllers:
         rs = [r for r in rates if r["controller"] == c]
         ax_rate.plot(
-            [r["level_n"] for r in rs], [100 * r["success_rate"] for r in rs], "o-", label=c
+            [r["level_n"] for r in rs],
+            [100 * r["success_rate"] for r in rs],
+            "o--" if "stepping" in c else "o-",
+            label=c,
         )
     ax_rate.set_xlabel("random disturbance amplitude [N]")
     ax_rate.set_ylabel("walks without a fall [%]")

@@ -347,6 +347,8 @@ class Config:
         }
         if out["plan"].get("stride", 0) < 0:  # files give a step length and a direction
             out["plan"]["stride"], out["plan"]["backward"] = -out["plan"]["stride"], True
+        if out["plan"].get("target", 0) is None:  # TOML has no null: unset
+            del out["plan"]["target"]
         return out
 
 
@@ -411,6 +413,8 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
         value = dataclasses.asdict(value)
         if value["stride"] < 0:
             value["stride"], value["backward"] = -value["stride"], True
+        if value.get("target", 0) is None:
+            del value["target"]
     keys = dotted.split(".")
     node = data
     for key in keys[:-1]:

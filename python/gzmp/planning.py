@@ -302,6 +302,7 @@ def plan_footsteps(
     sides: list[int] = []
     best = _remaining(feet, goals, width)
     stalled = 0
+    patience = 2 * math.ceil(math.pi / region.turn) + 6  # turning to the path and back
     for _ in range(max_steps):
         support = feet[-side]
         centre = 0.5 * (feet[LEFT][:2] + feet[RIGHT][:2])
@@ -330,7 +331,7 @@ def plan_footsteps(
             best, stalled = left_to_go, 0
         else:
             stalled += 1
-            if stalled >= 6:
+            if stalled >= patience:
                 raise UnreachableTargetError(
                     f"target {list(map(float, goal))} is unreachable within the step limits "
                     f"(forward {region.forward}, backward {region.backward}, inward "
@@ -339,7 +340,7 @@ def plan_footsteps(
                 )
         side = -side
     raise UnreachableTargetError(
-        f"target {list(map(float, goal))} is not reached in max_steps = {max_steps} steps "
+        f"target {list(map(float, goal))} is unreachable in max_steps = {max_steps} steps "
         f"({_remaining(feet, goals, width):.3f} m still to go); raise max_steps or the limits"
     )
 

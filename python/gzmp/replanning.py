@@ -68,17 +68,27 @@ class Stepping:
 
     Attributes:
         threshold: [m] DCM error expected at the next touchdown that moves the foothold.
+        least_error: [m] DCM error below which nothing is done (the controller's own).
         min_swing: [s] the shortest swing left after a replan: a swing is brought forward to
             land no sooner than this after the replan (and not moved at all with less left).
         cooldown: [s] least time between two stepping replans.
+        shorten: also bring the touchdown of a swing in the air forward (to ``min_swing``
+            from now), so the error grows for less time.
+        rebase: restart the pattern from the measured COM position and velocity (its ZMP
+            kept); off by default: the preview controller, told the robot's state, asks for a
+            ZMP far outside the sole (R = 1e-6 makes it aggressive), so re-basing made every
+            push worse in our runs.
     """
 
     threshold: float = 0.02
+    least_error: float = 0.005
     min_swing: float = 0.15
     cooldown: float = 0.03
+    shorten: bool = False
+    rebase: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("threshold", "min_swing", "cooldown"):
+        for name in ("threshold", "least_error", "min_swing", "cooldown"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InvalidArgumentError(f"stepping {name} must be positive, got {value!r}")
@@ -260,19 +270,23 @@ class Replanner:
         if k >= len(s):  # no step left to move
             return None
         support = s.position[k - 1]
-        touchdown = float(s.time[k]) if at["swinging"] >= 0 else at["liftoff"] + plan.single_support
-        left = touchdown - t
-        grow = math.exp(omega * left)
-        expected = (xi_m - xi_p) * grow
-        if np.hypot(*expected) < st.threshold:
+        _, in_air = plan.phase_at(t)
+        # While one foot stands the error grows as e^(ω t) (the ZMP is confined to one sole);
+        # in double support the controller has the whole polygon to correct it.
+        alone = float(s.time[in_air]) - t if in_air >= 0 else 0.0
+        error = xi_m - xi_p
+        expected = error * math.exp(omega * alone)
+        if np.hypot(*error) < st.least_error or np.hypot(*expected) < st.threshold:
             return None
+        touchdown = float(s.time[k])
         new_td = touchdown
-        if at["swinging"] >= 0:  # land sooner: the error grows for less time
-            new_td = max(t + st.min_swing, min(touchdown, t + st.min_swing))
-            new_td = round(new_td / self.dt) * self.dt
-        xi_td = support + (xi_m - support) * math.exp(omega * (new_td - t))
-        xi_nominal = support + (xi_p - support) * grow
-        aim = s.position[k] + xi_td - xi_nominal
+        aim = s.position[k] + expected
+        if at["swinging"] >= 0 and st.shorten:  # land sooner: the error grows for less time
+            new_td = round((t + st.min_swing) / self.dt) * self.dt
+            if new_td < touchdown:
+                aim = s.position[k] + error * math.exp(omega * (new_td - t))
+            else:
+                new_td = touchdown
         stand = np.array([*support, s.yaw[k - 1]])
         side = int(s.side[k])
         step = self.region.clip(*to_step(stand, side, np.array([*aim, s.yaw[k]])))
@@ -296,15 +310,18 @@ class Replanner:
             new = plan.replanned(t, poses, min_swing_left=st.min_swing)
         moved = landing[:2] - s.position[k]
         reason = (
-            f"stepping: DCM error {1e3 * np.hypot(*(xi_m - xi_p)):.0f} mm "
-            f"({1e3 * np.hypot(*expected):.0f} mm at touchdown); footstep {k} moved "
-            f"({1e3 * moved[0]:+.0f}, {1e3 * moved[1]:+.0f}) mm, touchdown {new_td - touchdown:+.3f} s"
+            f"stepping: DCM error {1e3 * np.hypot(*error):.0f} mm "
+            f"({1e3 * np.hypot(*expected):.0f} mm expected); footstep {k} moved "
+            f"({1e3 * moved[0]:+.0f}, {1e3 * moved[1]:+.0f}) mm, touchdown "
+            f"{new_td - touchdown:+.3f} s"
         )
-        rebase = x.copy()
-        rebase[:2] = c
-        rebase[2:4] = cd
-        acc = 6 if len(x) == 10 else 4
-        rebase[acc : acc + 2] += (g / zc) * (c - x[:2])  # the pattern's ZMP kept
+        rebase = None
+        if st.rebase:
+            rebase = x.copy()
+            rebase[:2] = c
+            rebase[2:4] = cd
+            acc = 6 if len(x) == 10 else 4
+            rebase[acc : acc + 2] += (g / zc) * (c - x[:2])  # the pattern's ZMP kept
         self._last_step = t
         return self._tail(state, new, reason, None, rebase)
 
