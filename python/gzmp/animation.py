@@ -228,7 +228,8 @@ def animate_walk(
 ) -> pathlib.Path:
     """Animates a closed-loop walk of ``robot`` (a :class:`gzmp.Robot`): side and front views,
     and a top view with the planned footprints, the desired (dashed) and measured (red) ZMP
-    and the COM (blue) tracks drawn up to the current time; pushes are marked.
+    and the COM (blue) tracks drawn up to the current time; pushes and replans
+    (``log["replans"]``, for a second after each) are marked.
 
     ``log``: a walk log (``t (N,)``, ``q (N, nq)``, ``zmp``, ``zmp_ref``, ``com``,
     ``external_force``) as :func:`gzmp.walking.run` returns. ``path``: a ``.gif``.
@@ -284,6 +285,11 @@ def animate_walk(
         color="darkgoldenrod",
         fontsize="small",
     )
+    replan_text = axes["top"].text(
+        0.01, 0.03, "", transform=axes["top"].transAxes, va="bottom", color="tab:purple",
+        fontsize="x-small",
+    )  # fmt: skip
+    replans = [(float(r["time"]), str(r["reason"])) for r in log.get("replans", ())]
     heading = fig.suptitle("")
     name = title or "closed-loop walk"
 
@@ -299,6 +305,8 @@ def animate_walk(
             zmp_marker.set_data([zmp[i, h]], [0.0])
         f = force[i, :2]
         push_text.set_text(f"push {np.hypot(*f):.1f} N" if np.any(f != 0) else "")
+        recent = [why for at, why in replans if at <= t[i] < at + 1.0]
+        replan_text.set_text(f"replan: {recent[-1][:70]}" if recent else "")
         heading.set_text(f"{name}   t = {t[i]:5.2f} s")
 
     dynamic = [
@@ -308,6 +316,7 @@ def animate_walk(
         com_line,
         *(m for c, z, _ in markers.values() for m in (c, z)),
         push_text,
+        replan_text,
         heading,
     ]
     for artist in dynamic:

@@ -37,6 +37,7 @@ moves to the midpoint of the final feet and rests for ``end_duration``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -78,11 +79,6 @@ SOLE_GAP = 0.005
 """[m] least gap the planner leaves between the two soles (rotated soles are checked exactly)."""
 
 
-def _rot(yaw: float) -> FloatArray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -97,22 +93,31 @@ def _pose(name: str, value: Any) -> FloatArray:
     return pose
 
 
-def _corners(pose: FloatArray, size: tuple[float, float]) -> FloatArray:
-    half = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]], dtype=float) * [size[0] / 2, size[1] / 2]
-    return pose[:2] + half @ _rot(float(pose[2])).T
+def _corners(pose: Sequence[float], size: tuple[float, float]) -> list[tuple[float, float]]:
+    x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = 0.5 * size[0], 0.5 * size[1]
+    return [
+        (x + c * u - s * v, y + s * u + c * v)
+        for u, v in ((hl, -hw), (hl, hw), (-hl, hw), (-hl, -hw))
+    ]
 
 
-def soles_overlap(a: FloatArray, b: FloatArray, size: tuple[float, float], gap: float = 0) -> bool:
+def soles_overlap(
+    a: Sequence[float], b: Sequence[float], size: tuple[float, float], gap: float = 0
+) -> bool:
     """True when two sole boxes of ``size`` (length, width) [m] at poses ``a``, ``b``
     ``[x, y, yaw]`` come closer than ``gap`` [m] (separating axes of the two rectangles)."""
+    reach = math.hypot(*size) + gap
+    if (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= reach * reach:
+        return False
     ca, cb = _corners(a, size), _corners(b, size)
-    for yaw in (a[2], b[2]):
-        for axis in (
-            np.array([math.cos(yaw), math.sin(yaw)]),
-            np.array([-math.sin(yaw), math.cos(yaw)]),
-        ):
-            pa, pb = ca @ axis, cb @ axis
-            if pa.max() + gap <= pb.min() or pb.max() + gap <= pa.min():
+    for yaw in (float(a[2]), float(b[2])):
+        c, s = math.cos(yaw), math.sin(yaw)
+        for ux, uy in ((c, s), (-s, c)):
+            pa = [x * ux + y * uy for x, y in ca]
+            pb = [x * ux + y * uy for x, y in cb]
+            if max(pa) + gap <= min(pb) or max(pb) + gap <= min(pa):
                 return False
     return True
 
@@ -137,6 +142,10 @@ class StepRegion:
     @classmethod
     def of(cls, limits: StepLimits) -> StepRegion:
         """The region of resolved ``limits`` (every value set)."""
+        return _region(limits)
+
+    @classmethod
+    def _of(cls, limits: StepLimits) -> StepRegion:
         unset = [f.name for f in dataclasses.fields(limits) if getattr(limits, f.name) is None]
         if unset:
             raise InvalidArgumentError(
@@ -155,11 +164,9 @@ class StepRegion:
 
     def for_walk(self, stride: float) -> StepRegion:
         """This region with its forward and backward reach cut to ``stride`` [m] (> 0)."""
-        if stride <= 0:
+        if stride <= 0 or (stride >= self.forward and stride >= self.backward):
             return self
-        return dataclasses.replace(
-            self, forward=min(self.forward, stride), backward=min(self.backward, stride)
-        )
+        return _cut(self, stride)
 
     def _scale(self, dx: float, dy: float, dyaw: float) -> float:
         """(dx/a)² + ((dy − width)/b)² + (dyaw/turn)² with the semi-axes of the octant."""
@@ -204,29 +211,62 @@ class StepRegion:
         return dx, dy, dyaw
 
 
-def to_step(support: FloatArray, side: int, landing: FloatArray) -> tuple[float, float, float]:
+@functools.lru_cache(maxsize=64)
+def _region(limits: StepLimits) -> StepRegion:
+    return StepRegion._of(limits)
+
+
+@functools.lru_cache(maxsize=64)
+def _cut(region: StepRegion, stride: float) -> StepRegion:
+    return dataclasses.replace(
+        region, forward=min(region.forward, stride), backward=min(region.backward, stride)
+    )
+
+
+def to_step(
+    support: Sequence[float], side: int, landing: Sequence[float]
+) -> tuple[float, float, float]:
     """A landing pose ``[x, y, yaw]`` of the foot of ``side`` (+1 left, -1 right) as a step
     ``(dx, dy, dyaw)`` from the standing foot's pose ``support`` (see :class:`StepRegion`)."""
-    d = _rot(float(support[2])).T @ (landing[:2] - support[:2])
-    return float(d[0]), float(side * d[1]), float(side * (landing[2] - support[2]))
+    c, s = math.cos(support[2]), math.sin(support[2])
+    ex, ey = landing[0] - support[0], landing[1] - support[1]
+    return (
+        float(c * ex + s * ey),
+        float(side * (-s * ex + c * ey)),
+        float(side * (landing[2] - support[2])),
+    )
 
 
-def from_step(support: FloatArray, side: int, step: tuple[float, float, float]) -> FloatArray:
+def from_step(support: Sequence[float], side: int, step: tuple[float, float, float]) -> FloatArray:
     """The landing pose of a step ``(dx, dy, dyaw)`` of the foot of ``side`` (inverse of
     :func:`to_step`)."""
+    return np.array(_from_step(support, side, step))
+
+
+def _from_step(
+    support: Sequence[float], side: int, step: tuple[float, float, float]
+) -> tuple[float, float, float]:
     dx, dy, dyaw = step
-    xy = support[:2] + _rot(float(support[2])) @ np.array([dx, side * dy])
-    return np.array([xy[0], xy[1], support[2] + side * dyaw])
+    c, s = math.cos(support[2]), math.sin(support[2])
+    ly = side * dy
+    return (
+        float(support[0] + c * dx - s * ly),
+        float(support[1] + s * dx + c * ly),
+        float(support[2] + side * dyaw),
+    )
+
+
+Pose = tuple[float, float, float]
 
 
 def _clear(
-    region: StepRegion, support: FloatArray, side: int, step: tuple[float, float, float],
+    region: StepRegion, support: Pose, side: int, step: tuple[float, float, float],
     size: tuple[float, float],
 ) -> tuple[float, float, float]:  # fmt: skip
     """``step`` with the soles kept apart: widened, then the turn reduced, within the region."""
     dx, dy, dyaw = step
     for _ in range(60):
-        if not soles_overlap(support, from_step(support, side, (dx, dy, dyaw)), size, SOLE_GAP):
+        if not soles_overlap(support, _from_step(support, side, (dx, dy, dyaw)), size, SOLE_GAP):
             return dx, dy, dyaw
         if dy < region.outward - 1e-9:
             dx, dy, dyaw = region.clip(dx, dy + 0.005, dyaw)
@@ -235,17 +275,18 @@ def _clear(
     return dx, dy, 0.0
 
 
-def _foot_targets(target: FloatArray, width: float) -> dict[int, FloatArray]:
-    out = {}
-    for side in (LEFT, RIGHT):
-        xy = target[:2] + _rot(float(target[2])) @ np.array([0.0, side * width / 2])
-        out[side] = np.array([xy[0], xy[1], target[2]])
-    return out
+def _foot_targets(target: Pose, width: float) -> dict[int, Pose]:
+    c, s = math.cos(target[2]), math.sin(target[2])
+    return {
+        side: (target[0] - s * side * width / 2, target[1] + c * side * width / 2, target[2])
+        for side in (LEFT, RIGHT)
+    }
 
 
-def _remaining(feet: dict[int, FloatArray], goals: dict[int, FloatArray], width: float) -> float:
+def _remaining(feet: dict[int, Pose], goals: dict[int, Pose], width: float) -> float:
     return sum(
-        float(np.hypot(*(feet[s][:2] - goals[s][:2]))) + width * abs(feet[s][2] - goals[s][2])
+        math.hypot(feet[s][0] - goals[s][0], feet[s][1] - goals[s][1])
+        + width * abs(feet[s][2] - goals[s][2])
         for s in (LEFT, RIGHT)
     )
 
@@ -273,22 +314,28 @@ def plan_footsteps(
     :class:`~gzmp.errors.UnreachableTargetError` when ``max_steps`` are not enough or the limits
     allow no progress.
     """
-    feet = {LEFT: _pose("left", left), RIGHT: _pose("right", right)}
-    goal = _pose("target", target)
+    feet: dict[int, Pose] = {
+        LEFT: tuple(map(float, _pose("left", left))),  # type: ignore[dict-item]
+        RIGHT: tuple(map(float, _pose("right", right))),  # type: ignore[dict-item]
+    }
+    goal: Pose = tuple(map(float, _pose("target", target)))  # type: ignore[assignment]
     region = StepRegion.of(limits).for_walk(float(stride))
     width = min(max(float(step_width), region.inward), region.outward)
     goals = _foot_targets(goal, width)
     if _remaining(feet, goals, width) < _TOL:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    centre = 0.5 * (feet[LEFT][:2] + feet[RIGHT][:2])
-    heading = 0.5 * (feet[LEFT][2] + feet[RIGHT][2])
+    far = FAR_STRIDES * region.forward
+
+    def centre() -> tuple[float, float]:
+        return 0.5 * (feet[LEFT][0] + feet[RIGHT][0]), 0.5 * (feet[LEFT][1] + feet[RIGHT][1])
+
     if first_swing is None:
-        lateral = float((_rot(heading).T @ (goal[:2] - centre))[1])
-        far = np.hypot(*(goal[:2] - centre)) > FAR_STRIDES * region.forward
+        cx, cy = centre()
+        heading = 0.5 * (feet[LEFT][2] + feet[RIGHT][2])
+        ex, ey = goal[0] - cx, goal[1] - cy
+        lateral = -math.sin(heading) * ex + math.cos(heading) * ey
         turn = (
-            _wrap(math.atan2(*(goal[:2] - centre)[::-1]) - heading)
-            if far
-            else float(goal[2] - heading)
+            _wrap(math.atan2(ey, ex) - heading) if math.hypot(ex, ey) > far else goal[2] - heading
         )
         cue = lateral if abs(lateral) > 0.01 else turn
         side = LEFT if cue > 0 else RIGHT
@@ -298,29 +345,30 @@ def plan_footsteps(
         raise InvalidArgumentError(
             f"first_swing must be 'left', 'right' or None, got {first_swing!r}"
         )
-    poses: list[FloatArray] = []
+    poses: list[Pose] = []
     sides: list[int] = []
     best = _remaining(feet, goals, width)
     stalled = 0
     patience = 2 * math.ceil(math.pi / region.turn) + 6  # turning to the path and back
     for _ in range(max_steps):
         support = feet[-side]
-        centre = 0.5 * (feet[LEFT][:2] + feet[RIGHT][:2])
-        to_goal = goal[:2] - centre
-        if np.hypot(*to_goal) > FAR_STRIDES * region.forward:
-            yaw_goal = support[2] + _wrap(math.atan2(to_goal[1], to_goal[0]) - support[2])
+        cx, cy = centre()
+        ex, ey = goal[0] - cx, goal[1] - cy
+        if math.hypot(ex, ey) > far:
+            yaw_goal = support[2] + _wrap(math.atan2(ey, ex) - support[2])
         else:
-            yaw_goal = float(goal[2])
+            yaw_goal = goal[2]
         yaw = support[2] + min(max(yaw_goal - support[2], -region.turn), region.turn)
-        aim = goal[:2] + _rot(yaw) @ np.array([0.0, side * width / 2])
-        step = to_step(support, side, np.array([aim[0], aim[1], yaw]))
-        step = _clear(region, support, side, region.clip(*step), sole_size)
-        landing = from_step(support, side, step)
+        half = side * width / 2
+        aim = (goal[0] - math.sin(yaw) * half, goal[1] + math.cos(yaw) * half, yaw)
+        step = _clear(region, support, side, region.clip(*to_step(support, side, aim)), sole_size)
+        landing = _from_step(support, side, step)
+        target_foot = goals[side]
         if (
-            np.hypot(*(landing[:2] - goals[side][:2])) < _TOL
-            and abs(landing[2] - goals[side][2]) < _TOL
+            math.hypot(landing[0] - target_foot[0], landing[1] - target_foot[1]) < _TOL
+            and abs(landing[2] - target_foot[2]) < _TOL
         ):
-            landing = goals[side].copy()
+            landing = target_foot
         poses.append(landing)
         sides.append(side)
         feet[side] = landing
@@ -333,14 +381,14 @@ def plan_footsteps(
             stalled += 1
             if stalled >= patience:
                 raise UnreachableTargetError(
-                    f"target {list(map(float, goal))} is unreachable within the step limits "
+                    f"target {list(goal)} is unreachable within the step limits "
                     f"(forward {region.forward}, backward {region.backward}, inward "
                     f"{region.inward}, outward {region.outward} m, turn {region.turn} rad): no "
                     f"progress after {len(poses)} steps, {best:.3f} m still to go"
                 )
         side = -side
     raise UnreachableTargetError(
-        f"target {list(map(float, goal))} is unreachable in max_steps = {max_steps} steps "
+        f"target {list(goal)} is unreachable in max_steps = {max_steps} steps "
         f"({_remaining(feet, goals, width):.3f} m still to go); raise max_steps or the limits"
     )
 
@@ -400,21 +448,18 @@ class StepPlan:
         k = len(s)
         if k < 2:
             raise InvalidArgumentError(f"a plan needs the two initial feet, got {k} footsteps")
-        if s.position.shape != (k, 2) or not np.all(np.isfinite(s.position)):
+        if s.position.shape != (k, 2) or not math.isfinite(float(s.position.sum() + s.yaw.sum())):
             raise InvalidArgumentError(
-                f"footstep positions must be finite (K, 2), got {s.position.shape}"
+                f"footstep positions (K, 2) and yaws must be finite, got {s.position.shape}"
             )
-        if not np.all(np.isfinite(s.yaw)):
-            raise InvalidArgumentError("footstep yaws must be finite")
-        if np.any(s.side[1:] == s.side[:-1]) or not set(np.unique(s.side)) <= {LEFT, RIGHT}:
-            raise InvalidArgumentError(
-                f"footstep sides must alternate +1/-1, got {s.side.tolist()}"
-            )
+        side = s.side
+        if not (abs(int(side[0])) == 1 and bool((side[1:] == -side[:-1]).all())):
+            raise InvalidArgumentError(f"footstep sides must alternate +1/-1, got {side.tolist()}")
         if k > 2:
             lo, td = s.liftoff[2:], s.time[2:]
-            if not (np.all(np.isfinite(lo)) and np.all(td > lo + _EPS_T)):
+            if not (math.isfinite(float(lo.sum())) and bool((td > lo + _EPS_T).all())):
                 raise InvalidArgumentError("every step must lift off before it touches down")
-            if np.any(lo[0] < -_EPS_T) or np.any(lo[1:] < td[:-1] - _EPS_T):
+            if lo[0] < -_EPS_T or bool((lo[1:] < td[:-1] - _EPS_T).any()):
                 raise InvalidArgumentError(
                     "a step must lift off after the previous touchdown (and at t >= 0)"
                 )
@@ -445,30 +490,43 @@ class StepPlan:
 
     @classmethod
     def from_footholds(
-        cls, plan: FootstepPlan, poses: Any, sides: Any, *, first_liftoff: float | None = None
+        cls,
+        plan: FootstepPlan,
+        poses: Any,
+        sides: Any,
+        *,
+        first_liftoff: float | None = None,
+        initial: Footsteps | None = None,
     ) -> StepPlan:
         """A walk from ``plan``'s initial feet through the footholds ``poses`` ``(M, 3)``
         ``[x, y, yaw]`` of ``sides`` ``(M,)`` (alternating, +1 left), with ``plan``'s timing
         (the first lift-off at ``first_liftoff``, default its ``start_duration``)."""
-        initial = plan.footsteps()
-        base = cls.from_plan(dataclasses.replace(plan, n_steps=1))
-        base = dataclasses.replace(
-            base,
+        if initial is None:
+            initial = plan.parametric.footsteps()
+        base = cls(
             steps=Footsteps(
-                position=initial.position[:2],
-                yaw=initial.yaw[:2],
-                side=initial.side[:2],
+                position=initial.position[:2].copy(),
+                yaw=initial.yaw[:2].copy(),
+                side=initial.side[:2].copy(),
                 time=np.zeros(2),
                 liftoff=np.full(2, np.nan),
             ),
+            single_support=plan.single_support,
+            double_support=plan.double_support,
+            start_duration=plan.start_duration,
+            end_duration=plan.end_duration,
+            swing_height=plan.swing_height,
+            foot_length=plan.foot_length,
+            foot_width=plan.foot_width,
+            step_width=plan.step_width,
+            stride=abs(plan.stride),
         )
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         sides = np.asarray(sides, dtype=np.int64).reshape(-1)
         if len(sides) and sides[0] != initial.side[0]:
             base = base._with_first_swing(int(sides[0]))
-        return base._append(
-            2, poses, sides, plan.start_duration if first_liftoff is None else first_liftoff
-        )
+        first = plan.start_duration if first_liftoff is None else first_liftoff
+        return base._append(2, poses, sides, first)
 
     def _with_first_swing(self, side: int) -> StepPlan:
         s = self.steps
@@ -778,14 +836,6 @@ class StepPlan:
         return moved._append(k + 1, poses[1:], expected[1:], new_td + self.double_support)
 
 
-def _stance(plan: StepPlan | FootstepPlan) -> tuple[FloatArray, FloatArray]:
-    s = plan.footsteps()
-    left = next(k for k in range(len(s) - 1, -1, -1) if s.side[k] == LEFT)
-    right = next(k for k in range(len(s) - 1, -1, -1) if s.side[k] == RIGHT)
-    pose = lambda k: np.array([*s.position[k], s.yaw[k]])  # noqa: E731
-    return pose(left), pose(right)
-
-
 def plan_to_target(
     plan: FootstepPlan,
     target: Sequence[float],
@@ -796,7 +846,7 @@ def plan_to_target(
     """A walk from ``plan``'s initial stance to ``target`` ``[x, y, yaw]`` (the stance centre)
     with ``plan``'s timing, stride (the cruise step), step width and first swing (None plans
     it) and the robot's ``limits`` (resolved :class:`gzmp.robots.StepLimits`)."""
-    initial = plan.footsteps()
+    initial = plan.parametric.footsteps()
     left = next(k for k in (0, 1) if initial.side[k] == LEFT)
     pose = lambda k: np.array([*initial.position[k], initial.yaw[k]])  # noqa: E731
     poses, sides = plan_footsteps(
@@ -804,7 +854,7 @@ def plan_to_target(
         stride=abs(plan.stride), step_width=plan.step_width,
         sole_size=(plan.foot_length, plan.foot_width), first_swing=None, max_steps=max_steps,
     )  # fmt: skip
-    return StepPlan.from_footholds(plan, poses, sides)
+    return StepPlan.from_footholds(plan, poses, sides, initial=initial)
 
 
 def footholds_from(

@@ -330,7 +330,8 @@ def plot_walk(
 
     ``log`` is the mapping ``gzmp.walking.run`` returns (``t (N,)``, ``zmp``, ``zmp_ref``,
     ``com``, ``com_ref``, ``ham``, ``ham_ref``, ``external_force``); every ``every``-th sample
-    is drawn. The push / disturbance, when present, is shaded.
+    is drawn. The push / disturbance, when present, is shaded; replans (``log["replans"]``)
+    are dotted vertical lines.
     """
     t = np.asarray(log["t"])[::every]
     sl = slice(None, None, every)
@@ -368,6 +369,11 @@ def plot_walk(
                     linewidth=0,
                     label="disturbance",
                 )
+            for i, replan in enumerate(log.get("replans", ())):
+                ax.axvline(
+                    replan["time"], color="tab:purple", linestyle=":", linewidth=1.0,
+                    label="replan" if i == 0 else None,
+                )  # fmt: skip
     _finish(fig, axes, title)
     return _save(fig, path, dpi)
 
@@ -381,7 +387,7 @@ def plot_walk_footprints(
     dpi: int = 120,
 ) -> pathlib.Path:
     """Top view of a closed-loop walk (the paper's Figs. 6, 8, 10): footprints, ZMP
-    reference, measured ZMP and COM paths."""
+    reference, measured ZMP and COM paths; the COM where the walk replanned is marked."""
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     ax = fig.subplots()
     handles: list[Any] = _draw_feet(ax, plan)
@@ -393,6 +399,15 @@ def plot_walk_footprints(
     handles.append(line)
     (line,) = ax.plot(*np.asarray(log["com"])[:, :2].T, **_COM)
     handles.append(line)
+    replans = log.get("replans", ())
+    if replans:
+        at = np.searchsorted(np.asarray(log["t"]), [r["time"] for r in replans])
+        at = np.minimum(at, len(log["t"]) - 1)
+        (line,) = ax.plot(
+            *np.asarray(log["com"])[at, :2].T, "x", color="tab:purple", markersize=8,
+            markeredgewidth=2, linestyle="none", label="replan",
+        )  # fmt: skip
+        handles.append(line)
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
     ax.set_xlabel("x [m]")

@@ -54,15 +54,15 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
     if config.walk.predicted:  # the pattern `simulate` walks: the legs' momentum previewed
         from gzmp.prediction import plan_with_predicted_momentum
 
-        planned = plan_with_predicted_momentum(config.built_robot(), gen, config.plan)
+        planned = plan_with_predicted_momentum(config.built_robot(), gen, config.planned())
         traj = planned.pattern
         extra = {
             f"predicted_{k}": np.asarray(planned.prediction[k])
             for k in ("ham", "ham_rate", "zmp_offset")
         }
     else:
-        traj = gen.run(config.plan.zmp_reference(gen.dt))
-    steps = config.plan.footsteps()
+        traj = gen.run(config.planned().zmp_reference(gen.dt))
+    steps = config.planned().footsteps()
     arrays = {name: np.asarray(getattr(traj, name)) for name in _PATTERN_FIELDS} | extra
     np.savez_compressed(
         out,
@@ -77,7 +77,7 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
     summary: dict[str, Any] = {
         "name": config.name,
         "samples": len(traj),
-        "duration_s": config.plan.duration,
+        "duration_s": config.planned().duration,
         "zmp_error_max_m": float(np.abs(err).max()),
         "ham_max": float(np.abs(traj.ham).max()),
         "files": [str(out)],
@@ -92,7 +92,7 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
         stem = out.with_suffix("")
         summary["files"].append(str(draw(traj, f"{stem}.png", title)))
         summary["files"].append(
-            str(plotting.plot_footprints(config.plan, traj, f"{stem}_footprints.png", title))
+            str(plotting.plot_footprints(config.planned(), traj, f"{stem}_footprints.png", title))
         )
     return summary
 
@@ -120,14 +120,14 @@ def simulate(
         log_path,
         plotting.plot_walk(log, out / f"walk_{name}.png", f"Closed-loop walk: {name}"),
         plotting.plot_walk_footprints(
-            config.plan, log, out / f"footprints_{name}.png", f"Footprints: {name}"
+            log["plan"], log, out / f"footprints_{name}.png", f"Footprints: {name}"
         ),
     ]
     if animate:
         files.append(
             animation.write_walk_animation(
                 log,
-                config.plan,
+                log["plan"],
                 out / f"walk_{name}.gif",
                 name,
                 progress,
