@@ -503,13 +503,21 @@ class StepPlan:
         (the first lift-off at ``first_liftoff``, default its ``start_duration``)."""
         if initial is None:
             initial = plan.parametric.footsteps()
-        base = cls(
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        sides = np.asarray(sides, dtype=np.int64).reshape(-1)
+        order = [1, 0] if len(sides) and sides[0] != initial.side[0] else [0, 1]
+        m = len(poses)
+        if m and np.any(sides[1:] == sides[:-1]):
+            raise InvalidArgumentError("footstep sides must alternate")
+        first = plan.start_duration if first_liftoff is None else first_liftoff
+        lo = first + np.arange(m) * (plan.single_support + plan.double_support)
+        return cls(
             steps=Footsteps(
-                position=initial.position[:2].copy(),
-                yaw=initial.yaw[:2].copy(),
-                side=initial.side[:2].copy(),
-                time=np.zeros(2),
-                liftoff=np.full(2, np.nan),
+                position=np.concatenate([initial.position[order], poses[:, :2]]),
+                yaw=np.concatenate([initial.yaw[order], poses[:, 2]]),
+                side=np.concatenate([initial.side[order], sides]).astype(np.int64),
+                time=np.concatenate([np.zeros(2), lo + plan.single_support]),
+                liftoff=np.concatenate([np.full(2, np.nan), lo]),
             ),
             single_support=plan.single_support,
             double_support=plan.double_support,
@@ -521,23 +529,6 @@ class StepPlan:
             step_width=plan.step_width,
             stride=abs(plan.stride),
         )
-        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        sides = np.asarray(sides, dtype=np.int64).reshape(-1)
-        if len(sides) and sides[0] != initial.side[0]:
-            base = base._with_first_swing(int(sides[0]))
-        first = plan.start_duration if first_liftoff is None else first_liftoff
-        return base._append(2, poses, sides, first)
-
-    def _with_first_swing(self, side: int) -> StepPlan:
-        s = self.steps
-        order = [1, 0]
-        return dataclasses.replace(
-            self,
-            steps=Footsteps(
-                position=s.position[order], yaw=s.yaw[order], side=s.side[order],
-                time=s.time[order], liftoff=s.liftoff[order],
-            ),
-        )  # fmt: skip
 
     def _append(
         self, keep: int, poses: FloatArray, sides: NDArray[np.int64], liftoff: float
@@ -714,31 +705,28 @@ class StepPlan:
         feet: dict[int, FootTrajectory] = {}
         for code in (LEFT, RIGHT):
             ks = [k for k in range(len(s)) if s.side[k] == code]
-            lift = np.array([-np.inf if k < 2 else s.liftoff[k] for k in ks])
-            which = np.array(ks)[
-                np.clip(np.searchsorted(lift, t + _EPS_T, side="right") - 1, 0, None)
-            ]
-            swinging = (which >= 2) & (t < s.time[which] - _EPS_T)
-            pose = np.column_stack([s.position[which], s.yaw[which]])
-            p = np.zeros((n, 3))
-            v = np.zeros((n, 3))
-            a = np.zeros((n, 3))
-            z = np.zeros((n, 3))  # z position, velocity, acceleration
-            for k in np.unique(which[swinging]):
-                sel = swinging & (which == k)
-                p[sel], v[sel], a[sel], z[sel, 0], z[sel, 1], z[sel, 2] = self._swing(
-                    int(k), t[sel]
-                )
-            p[~swinging] = pose[~swinging]
+            pos, vel, acc = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+            yaw, rate, yacc = np.empty(n), np.zeros(n), np.zeros(n)
+            contact = np.ones(n, dtype=bool)
+            cursor, current = 0, ks[0]
+            for k in ks[1:]:  # each swing is one run of samples: [lift-off, touchdown)
+                lo = int(np.searchsorted(t, s.liftoff[k] - _EPS_T))
+                td = int(np.searchsorted(t, s.time[k] - _EPS_T))
+                pos[cursor:lo, :2] = s.position[current]
+                yaw[cursor:lo] = s.yaw[current]
+                if td > lo:
+                    p, v, a, z, zv, za = self._swing(k, t[lo:td])
+                    pos[lo:td, :2], pos[lo:td, 2], yaw[lo:td] = p[:, :2], z, p[:, 2]
+                    vel[lo:td, :2], vel[lo:td, 2], rate[lo:td] = v[:, :2], zv, v[:, 2]
+                    acc[lo:td, :2], acc[lo:td, 2], yacc[lo:td] = a[:, :2], za, a[:, 2]
+                    contact[lo:td] = False
+                cursor, current = max(td, lo), k
+            pos[cursor:, :2] = s.position[current]
+            yaw[cursor:] = s.yaw[current]
             feet[code] = FootTrajectory(
-                position=np.column_stack([p[:, :2], z[:, 0]]),
-                velocity=np.column_stack([v[:, :2], z[:, 1]]),
-                acceleration=np.column_stack([a[:, :2], z[:, 2]]),
-                yaw=p[:, 2].copy(),
-                yaw_rate=v[:, 2].copy(),
-                yaw_acc=a[:, 2].copy(),
-                contact=~swinging,
-            )
+                position=pos, velocity=vel, acceleration=acc, yaw=yaw, yaw_rate=rate,
+                yaw_acc=yacc, contact=contact,
+            )  # fmt: skip
         return FootTrajectories(time=t, left=feet[LEFT], right=feet[RIGHT])
 
     # ------------------------------------------------------------------ replanning

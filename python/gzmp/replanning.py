@@ -73,10 +73,12 @@ class Stepping:
             land no sooner than this after the replan (and not moved at all with less left).
         cooldown: [s] least time between two stepping replans.
         shorten: also bring the touchdown of a swing in the air forward (to ``min_swing``
-            from now), so the error grows for less time.
+            from now), so the error grows for less time. Off by default: on biped12 the
+            hurried swing and the earlier ZMP transfer of the pattern tipped the pelvis past
+            40° within 0.1 s in every push we tried (20–55 N).
         rebase: restart the pattern from the measured COM position and velocity (its ZMP
-            kept); off by default: the preview controller, told the robot's state, asks for a
-            ZMP far outside the sole (R = 1e-6 makes it aggressive), so re-basing made every
+            kept). Off by default: told the robot's state, the preview controller (R = 1e-6)
+            asks for a ZMP far outside the sole (up to 1.6 m in a 30 N push), which made every
             push worse in our runs.
     """
 
