@@ -56,10 +56,21 @@ from gzmp.planning import (
 )
 from gzmp.robots import StepLimits
 
-__all__ = ["Replanner", "Stepping"]
+__all__ = ["BLEND", "LEAD_IN", "NOTICE", "Replanner", "Stepping"]
 
 FloatArray = NDArray[np.float64]
 Callback = Callable[[dict[str, Any], "Replanner"], Any]
+
+LEAD_IN = 0.5
+"""[s] a replan's momentum prediction starts this long before the replan, on the path already
+walked, so the stance solver has settled by the replan (:meth:`Replanner._predict`)."""
+NOTICE = 3.0
+"""A swing in the air is retargeted only with at least this many LIPM time constants √(z_c/g)
+before its touchdown: the preview controller then re-plans the COM with its ZMP near the
+reference. With less notice it asked for ZMP excursions of 20 cm on Talos (z_c = 0.88 m, 0.65 s
+before touchdown), and the swing lands as planned instead, the new footholds after it."""
+BLEND = 0.1
+"""[s] a replan's predicted momentum replaces the old one over this time (min-jerk blend)."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +130,8 @@ class Replanner:
             ``plan``) when it previews it: replans then predict the momentum of their tail.
         goal: the stance centre ``[x, y, yaw]`` the walk heads for (default: the plan's
             final one).
-        min_swing_left: [s] a swing in the air with less to go lands as planned.
+        min_swing_left: [s] a swing in the air with less to go lands as planned (default: 0.3
+            single supports or :data:`NOTICE` time constants √(z_c/g), the larger).
         tolerance, max_passes: of the tail's momentum prediction.
     """
 
@@ -150,8 +162,11 @@ class Replanner:
         self.region = StepRegion.of(limits)
         self.callback = callback
         self.stepping = stepping
+        time_constant = math.sqrt(float(generator.com_height) / float(robot.gravity))
         self.min_swing_left = (
-            0.3 * plan.single_support if min_swing_left is None else float(min_swing_left)
+            max(0.3 * plan.single_support, NOTICE * time_constant)
+            if min_swing_left is None
+            else float(min_swing_left)
         )
         self.tolerance = tolerance
         self.max_passes = max_passes
@@ -164,7 +179,8 @@ class Replanner:
         self._known = None
         if prediction is not None:
             self._known = {
-                key: np.asarray(prediction[key]) for key in ("zmp_offset", "ham", "ham_rate", "q")
+                key: np.asarray(prediction[key])
+                for key in ("zmp_offset", "ham", "ham_rate", "q", "com")
             }
         for at, what in schedule:
             self.at(at, what)
@@ -372,27 +388,52 @@ class Replanner:
 
         assert self._known is not None
         k, m = int(state["sample"]), len(zmp_ref)
-        old = self._known["zmp_offset"][k:]
-        offset = np.empty((m, 2))
-        n = min(m, len(old))
-        offset[:n] = old[:n]
-        offset[n:] = old[-1] if len(old) else 0.0
-        feet = plan.swing_trajectories(self.dt, start=k)
+
+        def old_tail(key: str) -> FloatArray:
+            rows = self._known[key][k:]
+            out = np.empty((m, 2))
+            n = min(m, len(rows))
+            out[:n] = rows[:n]
+            out[n:] = rows[-1] if len(rows) else 0.0
+            return out
+
+        olds = {key: old_tail(key) for key in ("zmp_offset", "ham", "ham_rate")}
+        offset = olds["zmp_offset"].copy()
+        # The new momentum is blended in over BLEND (min-jerk weight): the pattern's jerk steps
+        # when its preview changes, and on a heavy robot the legs' momentum predicted for that
+        # step made a centimetre-sized step and bump in the known offset, which the general
+        # pattern answered with a 25 cm ZMP excursion (Talos).
+        tau = np.clip(np.arange(m) * self.dt / BLEND, 0.0, 1.0)
+        weight = (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2))[:, None]
+        # The stance solver of the prediction starts a sequence from a guess; started at k, a
+        # robot with joints beyond the 18 the plan fixes (arms, torso) settles its null space
+        # over the first samples, a transient of the predicted momentum. Started LEAD_IN
+        # earlier on the path already walked (same soles, same COM), it has settled by k.
+        lead = min(k, round(LEAD_IN / self.dt))
+        first = k - lead
+        feet = plan.swing_trajectories(self.dt, start=first)
+        past = self._known["com"][first:k]
         x0 = np.asarray(state["pattern"] if rebase is None else rebase)
         gen = self.generator.copy()
-        q_rows = self._known["q"]
-        q_guess = q_rows[min(k, len(q_rows) - 1)]
+        q_guess = self._known["q"][min(first, len(self._known["q"]) - 1)]
         prediction: dict[str, Any] = {}
+        com = past
         for _ in range(self.max_passes):
             gen.reset(x0, error_sum=np.asarray(state["error_sum"]), clear_queue=True)
             gen.push(zmp_ref, zmp_offset=offset)
             com = np.array([gen.step().com for _ in range(m)])
-            prediction = predict_momentum(
+            path = np.vstack([past, com])
+            full = predict_momentum(
                 self.robot,
-                np.column_stack([com, np.full(m, self.generator.com_height)]),
+                np.column_stack([path, np.full(len(path), self.generator.com_height)]),
                 feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw,
                 self.dt, q_guess=q_guess,
             )  # fmt: skip
+            prediction = {
+                key: np.asarray(full[key])[lead:] for key in ("zmp_offset", "ham", "ham_rate", "q")
+            }
+            for key in ("zmp_offset", "ham", "ham_rate"):
+                prediction[key] = olds[key] + weight * (prediction[key] - olds[key])
             change = float(np.abs(prediction["zmp_offset"] - offset).max())
             offset = prediction["zmp_offset"]
             if change < self.tolerance:
@@ -403,6 +444,7 @@ class Replanner:
             "ham": np.concatenate([head["ham"], prediction["ham"]]),
             "ham_rate": np.concatenate([head["ham_rate"], prediction["ham_rate"]]),
             "q": np.concatenate([head["q"], prediction["q"]]),
+            "com": np.concatenate([head["com"], com]),
         }
         return {
             "zmp_offset": offset,

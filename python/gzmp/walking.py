@@ -207,7 +207,7 @@ def run_experiment(
             robot, plan, gen, w.sim_dt, cfg.step_limits(),
             schedule=[(e["at"], e["target"]) for e in cfg.plan.replan], callback=replan,
             stepping=Stepping() if w.stepping else None,
-            prediction=pred if w.predicted else None,
+            prediction={**pred, "com": planned.pattern.com} if w.predicted else None,
         )  # fmt: skip
     bar = ProgressBar(cfg.name, enabled=progress)
     try:
