@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from gzmp import walking
+from gzmp.errors import GzmpError
 
 STEPPING = {"walk.stepping": True}
 CONTROLLERS = {  # label: (experiment, overrides)
@@ -50,7 +51,10 @@ PUSH_STEPS = 5  # walks of 5 steps (8 s) for the push tests: the push is at 2.5 
 
 
 def survives(name: str, overrides: dict[str, Any]) -> bool:
-    _, m = walking.run(name, **overrides)
+    try:
+        _, m = walking.run(name, **overrides)
+    except GzmpError:  # a walk that cannot go on (e.g. a replan out of reach) did not survive
+        return False
     return not m["fell"]
 
 
@@ -88,7 +92,14 @@ def _push_task(args: tuple[str, str, float, float]) -> dict[str, Any]:
 def _random_task(args: tuple[str, float, int]) -> dict[str, Any]:
     label, level, seed = args
     name, base = RANDOM[label]
-    _, m = walking.run(name, **base, random_amplitude=level, seed=seed)
+    try:
+        _, m = walking.run(name, **base, random_amplitude=level, seed=seed)
+    except GzmpError as e:
+        return {
+            "controller": label, "level_n": level, "seed": seed, "fell": True,
+            "fell_at_s": None, "error": str(e), "zmp_error_rms_m": None,
+            "zmp_error_p99_m": None,
+        }  # fmt: skip
     return {
         "controller": label,
         "level_n": level,
@@ -124,6 +135,7 @@ def main() -> None:
     with multiprocessing.Pool(args.workers) as pool:
         pushes = pool.map(_push_task, push_jobs)
         t1 = time.perf_counter()
+        (out / "pushes.json").write_text(json.dumps(pushes, indent=2) + "\n")
         randoms = pool.map(_random_task, random_jobs, chunksize=4)
     t2 = time.perf_counter()
     rates = []
@@ -141,6 +153,7 @@ def main() -> None:
                     if ok
                     else None,
                     "zmp_error_p99_max_m": max(r["zmp_error_p99_m"] for r in ok) if ok else None,
+                    "errors": sum(1 for r in rows if r.get("error")),
                 }
             )
     results = {

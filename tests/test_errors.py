@@ -18,6 +18,8 @@ def test_the_hierarchy() -> None:
         errors.NoStabilizingSolutionError,
         errors.InvalidModelError,
         errors.EmptyQueueError,
+        errors.UnreachableTargetError,
+        errors.ReplanError,
     )
     faults = (
         errors.NotConvergedError,

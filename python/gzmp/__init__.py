@@ -40,14 +40,16 @@ from gzmp.errors import (
     ModelWarning,
     NoStabilizingSolutionError,
     NotConvergedError,
+    ReplanError,
     RobotFellError,
     SimulationDivergedError,
+    UnreachableTargetError,
 )
 from gzmp.footsteps import FootstepPlan, paper_walk
 
 _SUBMODULES = (
-    "animation", "bench", "cli", "config", "experiments", "footsteps", "plotting", "prediction",
-    "progress", "scenario", "sweeps", "tuning", "walking",
+    "animation", "bench", "cli", "config", "experiments", "footsteps", "planning", "plotting",
+    "prediction", "progress", "replanning", "scenario", "sweeps", "tuning", "walking",
 )  # fmt: skip
 _FUNCTIONS = {"sweep": "gzmp.sweeps", "tune": "gzmp.tuning"}
 
@@ -81,11 +83,13 @@ __all__ = [
     "NoStabilizingSolutionError",
     "NotConvergedError",
     "PatternSample",
+    "ReplanError",
     "Robot",
     "RobotFellError",
     "SimulationDivergedError",
     "Simulator",
     "Trajectory",
+    "UnreachableTargetError",
     "__version__",
     "controller_defaults",
     "errors",

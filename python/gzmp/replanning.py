@@ -107,6 +107,11 @@ class Stepping:
                 raise InvalidArgumentError(f"stepping {name} must be positive, got {value!r}")
 
 
+class UnreachableTailError(ReplanError):
+    """The legs cannot follow a replanned walk (the momentum prediction's stance solver found a
+    sample out of reach)."""
+
+
 def _target(value: Any, where: str) -> FloatArray:
     target = np.asarray(value, dtype=float).reshape(-1)
     if target.shape != (3,) or not np.all(np.isfinite(target)):
@@ -307,32 +312,6 @@ class Replanner:
                 new_td = touchdown
         stand = np.array([*support, s.yaw[k - 1]])
         side = int(s.side[k])
-        step = self.region.clip(*to_step(stand, side, np.array([*aim, s.yaw[k]])))
-        landing = from_step(stand, side, step)
-        rest, _ = plan_footsteps(
-            *((landing, stand) if side == LEFT else (stand, landing)),
-            self.goal,
-            self.limits,
-            stride=plan.stride,
-            step_width=plan.step_width,
-            sole_size=(plan.foot_length, plan.foot_width),
-            first_swing="right" if side == LEFT else "left",
-        )
-        poses = np.vstack([landing[None, :], rest])
-        if at["swinging"] >= 0:
-            new = plan.replanned(
-                t, poses, touchdown=new_td if new_td != touchdown else None,
-                min_swing_left=st.min_swing,
-            )  # fmt: skip
-        else:
-            new = plan.replanned(t, poses, min_swing_left=st.min_swing)
-        moved = landing[:2] - s.position[k]
-        reason = (
-            f"stepping: DCM error {1e3 * np.hypot(*error):.0f} mm "
-            f"({1e3 * np.hypot(*expected):.0f} mm expected); footstep {k} moved "
-            f"({1e3 * moved[0]:+.0f}, {1e3 * moved[1]:+.0f}) mm, touchdown "
-            f"{new_td - touchdown:+.3f} s"
-        )
         rebase = None
         if st.rebase:
             rebase = x.copy()
@@ -341,7 +320,41 @@ class Replanner:
             acc = 6 if len(x) == 10 else 4
             rebase[acc : acc + 2] += (g / zc) * (c - x[:2])  # the pattern's ZMP kept
         self._last_step = t
-        return self._tail(state, new, reason, None, rebase)
+        # A foothold the legs cannot reach along the tail (the momentum prediction's stance
+        # solver says so) is moved back halfway towards the planned one, twice at most.
+        for share in (1.0, 0.5, 0.25):
+            goal_xy = s.position[k] + share * (aim - s.position[k])
+            step = self.region.clip(*to_step(stand, side, np.array([*goal_xy, s.yaw[k]])))
+            landing = from_step(stand, side, step)
+            rest, _ = plan_footsteps(
+                *((landing, stand) if side == LEFT else (stand, landing)),
+                self.goal,
+                self.limits,
+                stride=plan.stride,
+                step_width=plan.step_width,
+                sole_size=(plan.foot_length, plan.foot_width),
+                first_swing="right" if side == LEFT else "left",
+            )
+            poses = np.vstack([landing[None, :], rest])
+            if at["swinging"] >= 0:
+                new = plan.replanned(
+                    t, poses, touchdown=new_td if new_td != touchdown else None,
+                    min_swing_left=st.min_swing,
+                )  # fmt: skip
+            else:
+                new = plan.replanned(t, poses, min_swing_left=st.min_swing)
+            moved = landing[:2] - s.position[k]
+            reason = (
+                f"stepping: DCM error {1e3 * np.hypot(*error):.0f} mm "
+                f"({1e3 * np.hypot(*expected):.0f} mm expected); footstep {k} moved "
+                f"({1e3 * moved[0]:+.0f}, {1e3 * moved[1]:+.0f}) mm, touchdown "
+                f"{new_td - touchdown:+.3f} s"
+            )
+            try:
+                return self._tail(state, new, reason, None, rebase)
+            except UnreachableTailError:
+                continue
+        return None
 
     # ------------------------------------------------------------------ the tail
 
@@ -423,12 +436,17 @@ class Replanner:
             gen.push(zmp_ref, zmp_offset=offset)
             com = np.array([gen.step().com for _ in range(m)])
             path = np.vstack([past, com])
-            full = predict_momentum(
-                self.robot,
-                np.column_stack([path, np.full(len(path), self.generator.com_height)]),
-                feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw,
-                self.dt, q_guess=q_guess,
-            )  # fmt: skip
+            try:
+                full = predict_momentum(
+                    self.robot,
+                    np.column_stack([path, np.full(len(path), self.generator.com_height)]),
+                    feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw,
+                    self.dt, q_guess=q_guess,
+                )  # fmt: skip
+            except InvalidArgumentError as e:
+                raise UnreachableTailError(
+                    f"the replanned walk is out of the legs' reach: {e}"
+                ) from None
             prediction = {
                 key: np.asarray(full[key])[lead:] for key in ("zmp_offset", "ham", "ham_rate", "q")
             }
