@@ -119,6 +119,9 @@ def main() -> None:
     parser.add_argument("--resolution", type=float, default=0.5, help="[N] of the bisection")
     parser.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated")
     parser.add_argument("--levels", default=",".join(f"{lv:g}" for lv in LEVELS))
+    parser.add_argument(
+        "--reuse-pushes", default=None, help="pushes.json of an earlier run: its rows are kept"
+    )
     args = parser.parse_args()
     controllers = [c.strip() for c in args.controllers.split(",")]
     unknown = [c for c in controllers if c not in CONTROLLERS]
@@ -128,12 +131,19 @@ def main() -> None:
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    reused = json.loads(pathlib.Path(args.reuse_pushes).read_text()) if args.reuse_pushes else []
+    reused = [p for p in reused if p["controller"] in controllers]
+    done = {(p["controller"], p["direction"], p["duration_s"]) for p in reused}
     push_jobs = [
-        (c, d, t, args.resolution) for c in controllers for d in DIRECTIONS for t in DURATIONS
+        (c, d, t, args.resolution)
+        for c in controllers
+        for d in DIRECTIONS
+        for t in DURATIONS
+        if (c, d, t) not in done
     ]
     random_jobs = [(c, lv, s) for c in controllers for lv in levels for s in range(args.seeds)]
     with multiprocessing.Pool(args.workers) as pool:
-        pushes = pool.map(_push_task, push_jobs)
+        pushes = reused + pool.map(_push_task, push_jobs)
         t1 = time.perf_counter()
         (out / "pushes.json").write_text(json.dumps(pushes, indent=2) + "\n")
         randoms = pool.map(_random_task, random_jobs, chunksize=4)
