@@ -12,6 +12,7 @@
 //! * [`configuration`]: neutral, random, integrate, difference on the configuration manifold.
 
 pub mod aba;
+pub mod batch;
 pub mod centroidal;
 pub mod configuration;
 pub mod crba;

@@ -1,6 +1,6 @@
 //! `gzmp.Model`: a rigid-body model with Pinocchio-style dynamics, per state or batched.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -10,6 +10,7 @@ use super::arrays::{shape_str, to_array, to_vector};
 use super::errors::{guarded, guarded_detached, invalid, to_py};
 use super::generator::array;
 use crate::dynamics::aba::aba;
+use crate::dynamics::batch::{batch_size, evaluate, BatchArg, DataPool};
 use crate::dynamics::centroidal::{
     center_of_mass, centroidal_map, centroidal_map_dot_v, centroidal_momentum, com_velocity,
 };
@@ -29,24 +30,8 @@ use crate::dynamics::{
 };
 use crate::error::{Error, Result};
 
-/// One array argument of a per-state call: its data, and the batch size if it has one.
-struct StateArg {
-    data: Vec<f64>,
-    batch: Option<usize>,
-    len: usize,
-}
-
-impl StateArg {
-    fn item(&self, b: usize) -> &[f64] {
-        match self.batch {
-            Some(_) => &self.data[b * self.len..(b + 1) * self.len],
-            None => &self.data,
-        }
-    }
-}
-
 /// Reads an argument of shape (len,) or (B, len).
-fn state_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<StateArg> {
+fn state_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<BatchArg> {
     let a = to_array(py, obj, name)?;
     let batch = match a.shape.as_slice() {
         [n] if *n == len => None,
@@ -61,30 +46,11 @@ fn state_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, len: usize) -> 
             ))
         }
     };
-    Ok(StateArg {
+    Ok(BatchArg {
         data: a.data,
         batch,
         len,
     })
-}
-
-/// The common batch size of the arguments (None when none is batched); mismatches refused.
-fn batch_size(py: Python<'_>, args: &[(&str, &StateArg)]) -> PyResult<Option<usize>> {
-    let mut found: Option<(usize, &str)> = None;
-    for (name, a) in args {
-        if let Some(b) = a.batch {
-            match found {
-                Some((b0, n0)) if b0 != b => {
-                    return Err(invalid(
-                        py,
-                        format!("batch sizes differ: {n0} has {b0} rows, {name} has {b}"),
-                    ))
-                }
-                _ => found = Some((b, name)),
-            }
-        }
-    }
-    Ok(found.map(|(b, _)| b))
 }
 
 /// A rigid-body tree loaded from URDF (Pinocchio conventions: q = [pos, quat xyzw, joints],
@@ -92,7 +58,7 @@ fn batch_size(py: Python<'_>, args: &[(&str, &StateArg)]) -> PyResult<Option<usi
 #[pyclass(module = "gzmp._gzmp", name = "Model", frozen)]
 pub struct PyModel {
     model: Arc<Model>,
-    pool: Mutex<Vec<Data>>,
+    pool: DataPool,
 }
 
 impl PyModel {
@@ -105,19 +71,7 @@ impl PyModel {
     pub fn wrap(model: Model) -> Self {
         Self {
             model: Arc::new(model),
-            pool: Mutex::new(Vec::new()),
-        }
-    }
-
-    fn take_data(&self) -> Data {
-        let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
-        pool.pop().unwrap_or_else(|| Data::new(&self.model))
-    }
-
-    fn give_data(&self, data: Data) {
-        let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
-        if pool.len() < 8 {
-            pool.push(data);
+            pool: DataPool::default(),
         }
     }
 
@@ -141,7 +95,7 @@ impl PyModel {
     fn run<'py, F>(
         &self,
         py: Python<'py>,
-        args: &[(&str, &StateArg)],
+        args: &[(&str, &BatchArg)],
         item_shape: &[usize],
         out: Option<&Bound<'py, PyAny>>,
         f: F,
@@ -149,7 +103,7 @@ impl PyModel {
     where
         F: Fn(&Model, &mut Data, &[&[f64]], &mut [f64]) -> Result<()> + Send + Sync,
     {
-        let batch = batch_size(py, args)?;
+        let batch = guarded(py, || batch_size(args))?;
         let item_len: usize = item_shape.iter().product();
         let mut shape = Vec::with_capacity(item_shape.len() + 1);
         if let Some(b) = batch {
@@ -203,11 +157,12 @@ impl PyModel {
         }
     }
 
-    /// Computes every item into `buffer` (items × item_len).
+    /// Computes every item into `buffer` (items × item_len) with [`evaluate`], the GIL
+    /// released for batches of 8 items or more.
     fn fill<F>(
         &self,
         py: Python<'_>,
-        args: &[(&str, &StateArg)],
+        args: &[(&str, &BatchArg)],
         batch: Option<usize>,
         item_len: usize,
         buffer: &mut [f64],
@@ -216,105 +171,17 @@ impl PyModel {
     where
         F: Fn(&Model, &mut Data, &[&[f64]], &mut [f64]) -> Result<()> + Send + Sync,
     {
-        const MAX_ARGS: usize = 4;
-        // Split only batches worth a few milliseconds: a spawned thread may wait a time slice
-        // for a core (e.g. behind BLAS threads spinning in the same process).
-        const PARALLEL_FROM: usize = 4096;
-
-        /// Worker threads of a large batch: `GZMP_NUM_THREADS` when set to a positive integer
-        /// (at most 64), else the machine's parallelism (at most 8). Results do not depend on
-        /// it: every state is computed by the same code whichever thread takes it.
-        fn batch_threads() -> usize {
-            std::env::var("GZMP_NUM_THREADS")
-                .ok()
-                .and_then(|s| s.trim().parse::<usize>().ok())
-                .filter(|&n| n > 0)
-                .map(|n| n.min(64))
-                .unwrap_or_else(|| {
-                    std::thread::available_parallelism()
-                        .map_or(1, |n| n.get())
-                        .min(8)
-                })
-        }
-        let items = batch.unwrap_or(1);
         let model = &*self.model;
-        let n_args = args.len();
-        let work = |first: usize, buffer: &mut [f64], data: &mut Data| -> Result<()> {
-            let mut views: [&[f64]; MAX_ARGS] = [&[]; MAX_ARGS];
-            for (k, chunk) in buffer.chunks_exact_mut(item_len.max(1)).enumerate() {
-                let b = first + k;
-                for (j, (_, a)) in args.iter().enumerate() {
-                    views[j] = a.item(b);
-                }
-                f(model, data, &views[..n_args], chunk)
-                    .and_then(|()| {
-                        if chunk.iter().all(|x| x.is_finite()) {
-                            Ok(())
-                        } else {
-                            Err(Error::InvalidArgument(
-                                "the result overflowed to a non-finite value (inputs too large?)"
-                                    .into(),
-                            ))
-                        }
-                    })
-                    .map_err(|e| match (e, batch) {
-                        (Error::InvalidArgument(m), Some(_)) => {
-                            let names: Vec<&str> = args.iter().map(|(n, _)| *n).collect();
-                            Error::InvalidArgument(format!(
-                                "item {b} of the batch ({}): {m}",
-                                names.join(", ")
-                            ))
-                        }
-                        (e, _) => e,
-                    })?;
-            }
-            Ok(())
-        };
-        let outcome = if items < 8 {
-            let mut data = self.take_data();
-            let r = work(0, buffer, &mut data);
-            self.give_data(data);
-            r
+        let pool = &self.pool;
+        let outcome = if batch.unwrap_or(1) < 8 {
+            evaluate(model, pool, args, batch, item_len, buffer, f)
         } else {
-            let threads = if items >= PARALLEL_FROM {
-                batch_threads()
-            } else {
-                1
-            };
-            let per = items.div_ceil(threads);
-            let mut datas: Vec<Data> = (0..threads).map(|_| self.take_data()).collect();
-            let r = py.detach(|| {
-                if threads == 1 {
-                    return work(0, buffer, &mut datas[0]);
-                }
-                std::thread::scope(|scope| {
-                    let handles: Vec<_> = buffer
-                        .chunks_mut((per * item_len).max(1))
-                        .zip(datas.iter_mut())
-                        .enumerate()
-                        .map(|(t, (chunk, data))| scope.spawn(move || work(t * per, chunk, data)))
-                        .collect();
-                    let mut result = Ok(());
-                    for h in handles {
-                        let r = h.join().unwrap_or_else(|_| {
-                            Err(Error::Internal("a batch worker thread panicked".into()))
-                        });
-                        if result.is_ok() {
-                            result = r;
-                        }
-                    }
-                    result
-                })
-            });
-            for d in datas {
-                self.give_data(d);
-            }
-            r
+            py.detach(|| evaluate(model, pool, args, batch, item_len, buffer, f))
         };
         outcome.map_err(|e| to_py(py, e))
     }
 
-    fn f_ext(&self, py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<StateArg>> {
+    fn f_ext(&self, py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<BatchArg>> {
         let Some(obj) = obj.filter(|o| !o.is_none()) else {
             return Ok(None);
         };
@@ -333,7 +200,7 @@ impl PyModel {
                 ))
             }
         };
-        Ok(Some(StateArg {
+        Ok(Some(BatchArg {
             data: a.data,
             batch,
             len: n * 6,
@@ -741,7 +608,7 @@ impl PyModel {
             state_arg(py, a, "a", n)?,
         );
         let fe = self.f_ext(py, f_ext)?;
-        let empty = StateArg {
+        let empty = BatchArg {
             data: Vec::new(),
             batch: None,
             len: 0,
@@ -781,7 +648,7 @@ impl PyModel {
             state_arg(py, tau, "tau", n)?,
         );
         let fe = self.f_ext(py, f_ext)?;
-        let empty = StateArg {
+        let empty = BatchArg {
             data: Vec::new(),
             batch: None,
             len: 0,
