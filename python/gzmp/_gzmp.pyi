@@ -377,6 +377,9 @@ class Model:
     def upper_limits(self) -> _F64:
         """Upper position limits of the moving joints, (n_joints,) (inf when absent)."""
     @property
+    def armature(self) -> _F64:
+        """Reflected rotor inertia of each joint, (n_joints,) [kg·m² or kg]."""
+    @property
     def effort_limits(self) -> _F64:
         """Effort limits of the moving joints, (n_joints,) [N·m or N] (inf when absent)."""
     def neutral(self) -> _F64:
@@ -618,8 +621,9 @@ class Robot:
     centre when ``sole_offset`` is given, (3,) for both soles or (2, 3) [m]), their box
     ``sole_size`` (length, width) [m], the ``base`` link (orientation task, pushes; default the
     root), a nominal ``posture`` {joint: value [rad or m]} (unnamed joints at 0, clamped into
-    their limits), the ``locked_joints`` held at their posture value, and the walking
-    ``com_height`` [m] (default: that of the nominal stance). Names that do not exist, a foot
+    their limits), the ``locked_joints`` held at their posture value, the walking
+    ``com_height`` [m] (default: that of the nominal stance), and the joints' reflected rotor
+    inertia: ``armature`` on every joint, ``joint_armature`` {joint: value} [kg·m²]. Names that do not exist, a foot
     under the base, a sole frame not pointing up, or the left foot not to the left raise
     ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads packaged descriptions."""
 
@@ -635,6 +639,8 @@ class Robot:
         posture: dict[str, float] | None = None,
         locked_joints: list[str] | None = None,
         com_height: float | None = None,
+        armature: float = 0.0,
+        joint_armature: dict[str, float] | None = None,
         name: str | None = None,
     ) -> Robot: ...
     @property

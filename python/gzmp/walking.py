@@ -148,6 +148,7 @@ def run_experiment(
         iterations=w.sim_iterations,
         feet=simulated_feet(robot, w.foot_contact),
         collisions=w.collisions,
+        armature=robot.model.armature,
     )
     if w.push.force:
         force = [w.push.force * np.cos(w.push.angle), w.push.force * np.sin(w.push.angle), 0.0]
@@ -226,8 +227,10 @@ def metrics(log: Mapping[str, Any], config: Config) -> dict[str, Any]:
         return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else float("nan")
 
     outside_s = _longest_outside(t, log["support_polygon_distance"])
+    robot = config.built_robot()
+    joints = robot.model.joint_names
     out: dict[str, Any] = {
-        "robot": config.built_robot().name,
+        "robot": robot.name,
         "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
         "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)],
         "zmp_error_max_m": [float(x) for x in abs_err.max(axis=0)],
@@ -245,6 +248,12 @@ def metrics(log: Mapping[str, Any], config: Config) -> dict[str, Any]:
         "wall_s": log["wall_seconds"],
         "real_time_factor": simulated / log["wall_seconds"] if log["wall_seconds"] > 0 else None,
         "max_base_residual": log["max_base_residual"],
+        "effort_clamped_steps": {
+            j: int(c) for j, c in zip(joints, log["effort_clamped"], strict=True) if c > 0
+        },
+        "joint_limit_excess_rad": {
+            j: float(x) for j, x in zip(joints, log["limit_excess"], strict=True) if x > 1e-3
+        },
         "seed": w.disturbance.seed,
         "disturbance_period_s": w.disturbance.period if w.disturbance.amplitude else None,
     }

@@ -42,6 +42,10 @@ pub struct RobotDescription {
     pub locked_joints: Vec<String>,
     /// The COM height above the ground for walking [m]; `None`: that of the nominal stance.
     pub com_height: Option<f64>,
+    /// Reflected rotor inertia of every one-DoF joint [kg·m²] (`joint_armature` overrides it).
+    pub armature: f64,
+    /// Rotor inertia of named joints [kg·m²].
+    pub joint_armature: Vec<(String, f64)>,
 }
 
 /// One sole: the frame at its centre and the size of its box.
@@ -188,6 +192,26 @@ impl Robot {
             }
             locked.push((name.clone(), joint_value(&q, b.kind, b.idx_q)));
         }
+        // Armature: on every one-DoF joint, then the named ones (locked joints' goes with them).
+        let mut model = model.clone();
+        if !(d.armature.is_finite() && d.armature >= 0.0) {
+            return Err(invalid!(
+                "armature must be finite and ≥ 0 [kg·m²], got {}",
+                d.armature
+            ));
+        }
+        let every: Vec<(String, f64)> = model
+            .bodies
+            .iter()
+            .filter(|b| b.kind.nv() == 1)
+            .map(|b| (b.joint_name.clone(), d.armature))
+            .collect();
+        model.set_armature(&every)?;
+        for (name, _) in &d.joint_armature {
+            joint(name, "joint_armature")?;
+        }
+        model.set_armature(&d.joint_armature)?;
+        let model = &model;
         // Lock: the reduced model, and the posture of the joints left.
         let (mut model, posture) = if locked.is_empty() {
             (model.clone(), q)

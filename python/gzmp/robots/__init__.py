@@ -15,6 +15,8 @@ A description names what a walk needs beyond the URDF::
     posture = { arm_left_4_joint = -0.6 } # nominal joint values [rad] (optional, default 0)
     locked_joints = []                    # joints held at their posture value (optional)
     com_height = 0.85                     # walking COM height [m] (optional: the posture's)
+    armature = 0.1                        # rotor inertia of every joint [kg·m²] (optional, 0)
+    joint_armature = { head_1_joint = 0.01 }  # per joint (optional)
 
 A packaged robot's ``robot.toml`` holds this table and a ``[plan]`` table of defaults for its
 walks; keys given in a configuration override it (``urdf = "biped12"`` plus ``sole_size = …``).
@@ -94,6 +96,8 @@ class RobotConfig:
     posture: Mapping[str, float] = field(default_factory=dict)  # [rad] nominal joint values
     locked_joints: tuple[str, ...] = ()  # joints held at their posture value
     com_height: float | None = None  # [m] walking COM height (None: the posture's)
+    armature: float | None = None  # [kg·m²] reflected rotor inertia of every joint (None: 0)
+    joint_armature: Mapping[str, float] = field(default_factory=dict)  # [kg·m²] per joint
 
     def __post_init__(self) -> None:
         _require(
@@ -120,6 +124,13 @@ class RobotConfig:
                 f"{list(self.sole_offset)}",
             )
             object.__setattr__(self, "sole_offset", offset)
+        object.__setattr__(self, "joint_armature", dict(self.joint_armature))
+        if self.armature is not None:
+            _require(
+                math.isfinite(self.armature) and self.armature >= 0,
+                "armature",
+                f"must be finite and >= 0 [kg·m²], got {self.armature}",
+            )
         posture = dict(self.posture)
         for joint, value in posture.items():
             _require(
@@ -153,7 +164,7 @@ class RobotConfig:
                 for f in dataclasses.fields(self)
                 if f.name != "urdf"
                 and getattr(self, f.name) != f.default
-                and not (f.name == "posture" and not self.posture)
+                and not (f.name in ("posture", "joint_armature") and not getattr(self, f.name))
             }
             return dataclasses.replace(base, urdf=name, **given)
         dirs = tuple(str((here / d).resolve()) for d in self.package_dirs)
@@ -184,6 +195,7 @@ class RobotConfig:
         """Plain data (the TOML table; unset values left out)."""
         out = dataclasses.asdict(self)
         out["posture"] = dict(self.posture)
+        out["joint_armature"] = dict(self.joint_armature)
         return {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in out.items() if v is not None
         }
@@ -290,6 +302,8 @@ def _build_cached(key: str) -> Robot:
         posture=dict(c.posture),
         locked_joints=list(c.locked_joints),
         com_height=c.com_height,
+        armature=c.armature or 0.0,
+        joint_armature=dict(c.joint_armature),
         name=data["name"],
     )
 

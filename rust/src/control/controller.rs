@@ -87,6 +87,14 @@ pub struct ControllerSettings {
     /// Posture weight added on the joints off the legs (arms, torso, head): they hold their
     /// posture unless the HAM task needs them.
     pub upper_body_weight: f64,
+    /// Joint-limit task gains: a joint within `limit_margin` of a position limit is driven
+    /// back to the margin's edge.
+    pub limit: TaskGains,
+    /// Joint-limit task weight.
+    pub limit_weight: f64,
+    /// Distance from a position limit where the joint-limit task starts [rad or m] (at most a
+    /// quarter of the joint's range).
+    pub limit_margin: f64,
     /// Damping of the stance soles' velocity in the contact constraint [1/s].
     pub contact_damping: f64,
     /// ε of the ‖v̇‖² regularisation.
@@ -112,7 +120,10 @@ impl Default for ControllerSettings {
             base_weight: 1.0,
             posture: TaskGains::critical(5.0),
             posture_weight: 1e-4,
-            upper_body_weight: 1e-1,
+            upper_body_weight: 0.0,
+            limit: TaskGains::critical(20.0),
+            limit_weight: 100.0,
+            limit_margin: 0.05,
             contact_damping: 10.0,
             regularization: 1e-8,
             dt: 1e-3,
@@ -122,18 +133,19 @@ impl Default for ControllerSettings {
 
 impl ControllerSettings {
     /// The gains by task name.
-    pub fn gains(&self) -> [(&'static str, TaskGains); 5] {
+    pub fn gains(&self) -> [(&'static str, TaskGains); 6] {
         [
             ("com", self.com),
             ("ham", self.ham),
             ("swing", self.swing),
             ("base", self.base),
             ("posture", self.posture),
+            ("limit", self.limit),
         ]
     }
 
     /// The weights by name.
-    pub fn weights(&self) -> [(&'static str, f64); 7] {
+    pub fn weights(&self) -> [(&'static str, f64); 9] {
         [
             ("com_weight", self.com_weight),
             ("ham_weight", self.ham_weight),
@@ -141,6 +153,8 @@ impl ControllerSettings {
             ("base_weight", self.base_weight),
             ("posture_weight", self.posture_weight),
             ("upper_body_weight", self.upper_body_weight),
+            ("limit_weight", self.limit_weight),
+            ("limit_margin", self.limit_margin),
             ("contact_damping", self.contact_damping),
         ]
     }
@@ -153,6 +167,7 @@ impl ControllerSettings {
             "swing" => &mut self.swing,
             "base" => &mut self.base,
             "posture" => &mut self.posture,
+            "limit" => &mut self.limit,
             other => return Err(self.unknown(other)),
         };
         *slot = gains;
@@ -168,6 +183,8 @@ impl ControllerSettings {
             "base_weight" => &mut self.base_weight,
             "posture_weight" => &mut self.posture_weight,
             "upper_body_weight" => &mut self.upper_body_weight,
+            "limit_weight" => &mut self.limit_weight,
+            "limit_margin" => &mut self.limit_margin,
             "contact_damping" => &mut self.contact_damping,
             "regularization" => &mut self.regularization,
             other => return Err(self.unknown(other)),
@@ -271,6 +288,18 @@ pub struct ControlOutput {
 /// A sole's state at the current tick: placement, velocity and J̇ v (world-aligned).
 type SoleState = (Se3, Motion, Motion);
 
+/// A one-DoF joint with finite position limits, and the band near them where the joint-limit
+/// task acts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct JointLimit {
+    idx_q: usize,
+    idx_v: usize,
+    /// Lower limit plus the margin.
+    low: f64,
+    /// Upper limit minus the margin.
+    high: f64,
+}
+
 /// The controller: settings, its own dynamics workspace and the integral states.
 pub struct Controller {
     model: Model,
@@ -279,6 +308,7 @@ pub struct Controller {
     foot_bodies: [usize; 2],
     base: usize,
     upper_body: Vec<usize>,
+    limits: Vec<JointLimit>,
     data: Data,
     posture: Vec<f64>,
     com_integral: V3,
@@ -319,6 +349,31 @@ impl Controller {
             .filter(|(i, b)| !leg[*i] && !model.supports(*i, robot.base_body) && b.kind.nv() == 1)
             .map(|(_, b)| b.idx_v)
             .collect();
+        let limits = model
+            .bodies
+            .iter()
+            .filter(|b| {
+                matches!(
+                    b.kind,
+                    crate::dynamics::JointKind::Revolute { .. }
+                        | crate::dynamics::JointKind::Prismatic { .. }
+                ) && b.lower.is_finite()
+                    && b.upper.is_finite()
+                    && b.upper > b.lower
+            })
+            .map(|b| {
+                let margin = settings.limit_margin.min(0.25 * (b.upper - b.lower));
+                JointLimit {
+                    idx_q: b.idx_q,
+                    idx_v: b.idx_v,
+                    low: b.lower + margin,
+                    high: b.upper - margin,
+                }
+            })
+            // A joint whose posture lies in the band (a gripper resting on its stop) keeps
+            // its posture task only.
+            .filter(|l| (l.low..=l.high).contains(&robot.posture[l.idx_q]))
+            .collect();
         let output = ControlOutput {
             tau: vec![0.0; nv - 6],
             acceleration: vec![0.0; nv],
@@ -336,6 +391,7 @@ impl Controller {
             foot_bodies: [robot.soles[0].body, robot.soles[1].body],
             base: robot.base,
             upper_body,
+            limits,
             data: Data::new(model),
             posture: robot.posture.clone(),
             com_integral: V3::zeros(),
@@ -518,6 +574,24 @@ impl Controller {
             for &c in &self.upper_body {
                 let acc = s.posture.kp * self.posture_error[c] - s.posture.kv * v[c];
                 kkt.add_diagonal(c, acc, s.upper_body_weight);
+            }
+        }
+        // Joint limits: a joint inside the margin band is driven back to its edge, with a
+        // weight growing from 0 at the edge (no jump when it enters) to `limit_weight` at the
+        // limit itself.
+        if s.limit_weight > 0.0 && s.limit_margin > 0.0 {
+            for l in &self.limits {
+                let x = q[l.idx_q];
+                let edge = if x > l.high {
+                    l.high
+                } else if x < l.low {
+                    l.low
+                } else {
+                    continue;
+                };
+                let depth = ((x - edge).abs() / s.limit_margin).min(1.0);
+                let acc = s.limit.kp * (edge - x) - s.limit.kv * v[l.idx_v];
+                kkt.add_diagonal(l.idx_v, acc, s.limit_weight * depth * depth);
             }
         }
         for c in 0..nv {

@@ -56,6 +56,7 @@ pub fn aba(
                 (u, s.dot(&u), s.dot(&data.pa[i]))
             }
         };
+        let d = d + b.armature;
         let scale = 1e-14 * (1.0 + ia.a[(0, 0)] + ia.a[(1, 1)] + ia.a[(2, 2)]);
         if d.is_nan() || d <= scale {
             return Err(Error::InvalidArgument(format!(

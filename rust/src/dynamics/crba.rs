@@ -29,8 +29,8 @@ fn project(model: &Model, j: usize, f: &Force, col: usize, out: &mut [f64], both
     }
 }
 
-/// Writes M(q) (nv × nv, row-major, symmetric, both triangles) into `out`. Leaves `li_m_i`
-/// valid.
+/// Writes M(q) (nv × nv, row-major, symmetric, both triangles; the joints' armature on the
+/// diagonal) into `out`. Leaves `li_m_i` valid.
 pub fn crba(model: &Model, data: &mut Data, q: &[f64], out: &mut [f64]) {
     let nv = model.nv;
     out[..nv * nv].fill(0.0);
@@ -61,6 +61,11 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64], out: &mut [f64]) {
                 j = p;
                 project(model, j, &f, col, out, true);
             }
+        }
+    }
+    for b in &model.bodies {
+        if b.armature != 0.0 {
+            out[b.idx_v * nv + b.idx_v] += b.armature;
         }
     }
     data.origin_composite = composite;

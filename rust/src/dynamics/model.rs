@@ -116,6 +116,9 @@ pub struct Body {
     pub effort: f64,
     /// Velocity limit, ∞ when absent.
     pub velocity: f64,
+    /// Reflected rotor inertia of a one-DoF joint [kg·m² or kg] (Pinocchio's `armature`): it
+    /// adds to M's diagonal (CRBA, RNEA, ABA), not to the centroidal momentum.
+    pub armature: f64,
     /// The joint axis when it is a coordinate axis (fast joint transforms).
     pub canonical: Option<CanonicalAxis>,
     /// `inertia` about the body origin (derived, for CRBA).
@@ -226,6 +229,25 @@ impl Model {
             .filter(|b| b.kind != JointKind::FreeFlyer)
             .map(|b| b.joint_name.clone())
             .collect()
+    }
+
+    /// Sets the armature of the one-DoF joints named in `values` [kg·m² or kg]; unknown
+    /// names, the free flyer, negative or non-finite values are refused.
+    pub fn set_armature(&mut self, values: &[(String, f64)]) -> crate::error::Result<()> {
+        for (name, a) in values {
+            if !(a.is_finite() && *a >= 0.0) {
+                return Err(crate::invalid!(
+                    "armature of {name:?} must be finite and ≥ 0, got {a}"
+                ));
+            }
+            let body = self
+                .bodies
+                .iter_mut()
+                .find(|b| &b.joint_name == name && b.kind != JointKind::FreeFlyer)
+                .ok_or_else(|| crate::invalid!("armature: no joint {name:?}"))?;
+            body.armature = *a;
+        }
+        Ok(())
     }
 
     /// True when body `ancestor` is `body` or one of its ancestors.

@@ -1,4 +1,5 @@
-//! Recursive Newton–Euler inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ f_ext.
+//! Recursive Newton–Euler inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ f_ext (M with
+//! the joints' armature on its diagonal).
 
 use super::data::Data;
 use super::kinematics::{joint_motion, local_placement};
@@ -57,7 +58,7 @@ pub fn rnea(
         let b = &model.bodies[i];
         let f = data.f[i];
         match b.kind.subspace() {
-            Some(s) => data.out[b.idx_v] = s.dot(&f),
+            Some(s) => data.out[b.idx_v] = s.dot(&f) + b.armature * a[b.idx_v],
             None => data.out[b.idx_v..b.idx_v + 6].copy_from_slice(&f.to_array()),
         }
         if let Some(p) = b.parent {

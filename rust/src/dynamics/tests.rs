@@ -74,8 +74,15 @@ fn structure_and_sizes() {
 
 #[test]
 fn aba_inverts_rnea_and_crba_matches_rnea() {
-    for floating in [true, false] {
-        let m = tree(floating);
+    for (floating, armature) in [(true, 0.0), (false, 0.0), (true, 0.3), (false, 0.05)] {
+        let mut m = tree(floating);
+        let joints: Vec<(String, f64)> = m
+            .joint_names()
+            .into_iter()
+            .enumerate()
+            .map(|(k, n)| (n, armature * (1 + k) as f64))
+            .collect();
+        m.set_armature(&joints).unwrap();
         let mut d = Data::new(&m);
         let mut rng = SplitMix64::new(3);
         for _ in 0..5 {
@@ -235,4 +242,30 @@ fn questionable_inertia_warns_and_strict_refuses() {
     let err = model_from_urdf_str(&text, &strict).unwrap_err().to_string();
     assert!(err.contains("a1") && err.contains("triangle"), "{err}");
     assert!(tree(true).warnings.is_empty());
+}
+
+#[test]
+fn armature_adds_to_the_mass_matrix_diagonal_only() {
+    let mut m = tree(true);
+    let mut d = Data::new(&m);
+    let q = random_configuration(&m, &mut SplitMix64::new(9));
+    let mut plain = vec![0.0; m.nv * m.nv];
+    crba(&m, &mut d, &q, &mut plain);
+    let name = m.joint_names()[1].clone();
+    m.set_armature(&[(name.clone(), 0.25)]).unwrap();
+    let mut with = vec![0.0; m.nv * m.nv];
+    crba(&m, &mut d, &q, &mut with);
+    let b = m.bodies.iter().find(|b| b.joint_name == name).unwrap();
+    for r in 0..m.nv {
+        for c in 0..m.nv {
+            let expected = if r == b.idx_v && c == b.idx_v {
+                0.25
+            } else {
+                0.0
+            };
+            assert!((with[r * m.nv + c] - plain[r * m.nv + c] - expected).abs() < 1e-12);
+        }
+    }
+    assert!(m.set_armature(&[("nope".into(), 1.0)]).is_err());
+    assert!(m.set_armature(&[(name, -1.0)]).is_err());
 }

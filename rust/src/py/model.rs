@@ -503,6 +503,18 @@ impl PyModel {
     }
     /// Effort limits of the moving joints, (n_joints,) [N·m or N] (inf when absent).
     #[getter]
+    /// Reflected rotor inertia of each joint, (n_joints,) [kg·m² or kg] (0: none).
+    fn armature<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let a: Vec<f64> = self
+            .model
+            .bodies
+            .iter()
+            .filter(|b| b.kind != JointKind::FreeFlyer)
+            .map(|b| b.armature)
+            .collect();
+        array(py, &a, &[a.len()])
+    }
+    #[getter]
     fn effort_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let v: Vec<f64> = self
             .model

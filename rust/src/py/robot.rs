@@ -76,7 +76,7 @@ impl PyRobot {
     #[new]
     #[pyo3(signature = (model, *, left_foot, right_foot, sole_size, sole_offset = None,
                         base = None, posture = None, locked_joints = None, com_height = None,
-                        name = None))]
+                        armature = 0.0, joint_armature = None, name = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -89,21 +89,26 @@ impl PyRobot {
         posture: Option<&Bound<'_, PyDict>>,
         locked_joints: Option<Vec<String>>,
         com_height: Option<f64>,
+        armature: f64,
+        joint_armature: Option<&Bound<'_, PyDict>>,
         name: Option<String>,
     ) -> PyResult<Self> {
         let size = to_vector(py, sole_size, "sole_size", 2)?;
-        let mut joints = Vec::new();
-        if let Some(p) = posture {
-            for (k, v) in p.iter() {
-                let k: String = k
-                    .extract()
-                    .map_err(|_| invalid(py, "posture keys must be joint names".into()))?;
-                let v: f64 = v.extract().map_err(|_| {
-                    invalid(py, format!("posture[{k:?}] must be a number [rad or m]"))
-                })?;
-                joints.push((k, v));
-            }
-        }
+        let by_joint =
+            |table: Option<&Bound<'_, PyDict>>, what: &str| -> PyResult<Vec<(String, f64)>> {
+                let mut out = Vec::new();
+                for (k, v) in table.into_iter().flat_map(|t| t.iter()) {
+                    let k: String = k
+                        .extract()
+                        .map_err(|_| invalid(py, format!("{what} keys must be joint names")))?;
+                    let v: f64 = v
+                        .extract()
+                        .map_err(|_| invalid(py, format!("{what}[{k:?}] must be a number")))?;
+                    out.push((k, v));
+                }
+                Ok(out)
+            };
+        let joints = by_joint(posture, "posture")?;
         let description = RobotDescription {
             name,
             left_foot,
@@ -114,6 +119,8 @@ impl PyRobot {
             posture: joints,
             locked_joints: locked_joints.unwrap_or_default(),
             com_height,
+            armature,
+            joint_armature: by_joint(joint_armature, "joint_armature")?,
         };
         let robot = guarded(py, || Robot::new(model.inner(), &description))?;
         let model = Py::new(py, PyModel::wrap(robot.model.clone()))?;

@@ -299,6 +299,10 @@ pub fn py_walk<'py>(
     d.set_item("tilt", array(py, &log.tilt, &[n])?)?;
     let clamped: Vec<f64> = log.effort_clamped.iter().map(|&c| c as f64).collect();
     d.set_item("effort_clamped", array(py, &clamped, &[clamped.len()])?)?;
+    d.set_item(
+        "limit_excess",
+        array(py, &log.limit_excess, &[log.limit_excess.len()])?,
+    )?;
     d.set_item("max_base_residual", log.max_base_residual)?;
     d.set_item("fell_at", log.fell_at)?;
     d.set_item("stop_reason", log.stop_reason)?;

@@ -52,6 +52,9 @@ pub struct WalkLog {
     pub tilt: Vec<f64>,
     /// Steps in which each joint's torque was clamped to its effort limit, (nv − 6,).
     pub effort_clamped: Vec<u64>,
+    /// Largest excursion of each joint beyond its position limits over the walk, (nv − 6,)
+    /// [rad or m] (0: within its limits throughout).
+    pub limit_excess: Vec<f64>,
     /// Largest base-row residual of the controller's inverse dynamics over the walk [N, N·m].
     pub max_base_residual: f64,
     /// Time of the fall, if the robot fell [s].

@@ -186,6 +186,7 @@ pub fn walk(
     let mut polygon_key = None;
     let size = robot.soles[0].size;
     let (mut q, mut v) = (vec![0.0; nq], vec![0.0; nv]);
+    log.limit_excess = vec![0.0; model.bodies.len() - 1];
 
     for n in 0..n_s {
         let k = n / ratio;
@@ -259,6 +260,12 @@ pub fn walk(
         } else {
             f64::NAN
         };
+        for (b, excess) in model.bodies.iter().skip(1).zip(log.limit_excess.iter_mut()) {
+            if b.kind.nq() == 1 {
+                let x = q[b.idx_q];
+                *excess = excess.max(b.lower - x).max(x - b.upper);
+            }
+        }
         placements(model, &mut data, &q);
         let base_tilt = tilt(
             &frame_placement(model, &data, robot.base).rot,
