@@ -625,7 +625,8 @@ class Robot:
     ``com_height`` [m] (default: that of the nominal stance), and the joints' reflected rotor
     inertia: ``armature`` on every joint, ``joint_armature`` {joint: value} [kg·m²]. Names
     that do not exist, a foot under the base, a sole frame not pointing up, or the left foot
-    not to the left raise ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads packaged descriptions."""
+    not to the left raise ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads
+    packaged descriptions."""
 
     def __new__(
         cls,
