@@ -34,12 +34,12 @@ from gzmp.progress import ProgressBar
 
 __all__ = [
     "EXPERIMENTS",
-    "simulated_feet",
     "experiment",
     "metrics",
     "run",
     "run_experiment",
     "save_log",
+    "simulated_feet",
 ]
 
 FloatArray = NDArray[np.float64]
