@@ -331,6 +331,7 @@ def _is_file(source: str) -> bool:
 #: Short names of keys whose field name is not unique or not the name users know.
 ALIASES = {
     "generator": "generator.model",
+    "com_height": "generator.com_height",
     "push": "walk.push.force",
     "push_angle": "walk.push.angle",
     "push_start": "walk.push.start",

@@ -10,12 +10,14 @@
 //! * [`plan`]: what the loop follows (ZMP reference, known momentum, sole trajectories).
 //! * [`options`]: feedback and fall settings.
 //! * [`support`]: the support polygon and the distance to its edge.
+//! * [`reach`]: the plan checked against the robot's kinematics before the walk starts.
 
 pub mod fall;
 pub mod feedback;
 pub mod log;
 pub mod options;
 pub mod plan;
+pub mod reach;
 pub mod support;
 
 pub use log::WalkLog;
@@ -159,7 +161,9 @@ pub fn walk(
     let n_g = plan.len();
     let n_s = n_g * ratio;
 
-    // Start: standing, generator at rest over p_d(0).
+    // Reachable? Then start: standing, generator at rest over p_d(0).
+    let base_nominal = nominal_base(robot);
+    reach::check_reachable(robot, generator, plan, ratio, sim_dt, &base_nominal)?;
     let q0 = initial_configuration(robot, plan, options.initial_penetration)?;
     sim.reset(&q0, None)?;
     controller.reset(&q0)?;
@@ -170,7 +174,6 @@ pub fn walk(
     online.reset(Some(&x0), [0.0; 2], true)?;
     online.push(&plan.zmp_ref, plan.zmp_offset.as_deref())?;
 
-    let base_nominal = nominal_base(robot);
     let mut data = Data::new(model);
     let mut log = WalkLog::with_capacity(sim_dt, n_s, nq, nv);
     let mut feedback = Feedback::new(options.feedback, sim_dt);
