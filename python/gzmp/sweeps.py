@@ -63,7 +63,7 @@ METRICS = (
     "com_error_rms_m",
     "ham_max",
     "pattern_ham_max",
-    "pelvis_tilt_max_deg",
+    "base_tilt_max_deg",
     "error",
 )
 """Columns of every row after the overrides (errors in m, the p99 and max over x and y)."""
@@ -231,7 +231,7 @@ def evaluate(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str,
                 "com_error_rms_m": m["com_error_rms_m"],
                 "ham_max": m["ham_max"],
                 "pattern_ham_max": m["pattern_ham_max"],
-                "pelvis_tilt_max_deg": m["pelvis_tilt_max_deg"],
+                "base_tilt_max_deg": m["base_tilt_max_deg"],
                 "error": "",
             }
         )
