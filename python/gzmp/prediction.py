@@ -82,7 +82,7 @@ def plan_with_predicted_momentum(
             dt,
             q_guess=q_guess,
         )
-        q_guess = prediction["q"][0]
+        q_guess = prediction["q"]  # each sample starts from its last solution
         new_offset = prediction["zmp_offset"]
         change = float(np.abs(new_offset - offset).max())
         offset = new_offset

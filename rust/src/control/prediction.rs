@@ -51,8 +51,10 @@ fn stencil(k: usize, n: usize, dt: f64) -> (usize, usize, f64) {
     }
 }
 
-/// Predicts q, v and the centroidal momentum of `robot` along `plan` (period `dt` [s]),
-/// starting the first solve from `q_guess` (default: the posture over the first COM).
+/// Predicts q, v and the centroidal momentum of `robot` along `plan` (period `dt` [s]).
+/// `q_guess`: the first solve's start (nq), or a start for every sample (N × nq, e.g. the
+/// previous prediction's q when the plan changed a little); default: the posture over the
+/// first COM, then each solution starts the next sample's solve.
 pub fn predict_momentum(
     robot: &Robot,
     plan: &[PlanPose],
@@ -80,14 +82,27 @@ pub fn predict_momentum(
     }
     let (nq, nv) = (model.nq, model.nv);
     let mut solver = StanceSolver::new(model, StanceTasks::of(robot), &robot.posture)?;
+    let per_sample = q_guess.filter(|g| g.len() == n * nq && n > 1);
+    if let (Some(g), None) = (q_guess, per_sample) {
+        if g.len() != nq {
+            return Err(invalid!(
+                "q_guess must have nq = {nq} or N × nq = {} entries, got {}",
+                n * nq,
+                g.len()
+            ));
+        }
+    }
     let mut q = match q_guess {
-        Some(g) => checked_configuration(model, g, "q_guess")?,
+        Some(g) => checked_configuration(model, &g[..nq], "q_guess")?,
         None => posture_guess(robot, plan[0].com, 0.0),
     };
     let mut qs = Vec::with_capacity(n * nq);
     let mut iterations = Vec::with_capacity(n);
     let mut max_residual: f64 = 0.0;
     for (k, target) in plan.iter().enumerate() {
+        if let Some(g) = per_sample.filter(|_| k > 0) {
+            q = checked_configuration(model, &g[k * nq..(k + 1) * nq], "q_guess")?;
+        }
         let limit = if k == 0 { 200 } else { 50 };
         let solved = solver.solve(model, target, &mut q, STANCE_TOLERANCE, limit);
         let s = solved.map_err(|f| {

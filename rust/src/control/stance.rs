@@ -121,8 +121,9 @@ pub struct StanceSolver {
 
 /// Largest change of one coordinate in a Newton step [rad or m] (a trust region).
 const MAX_STEP: f64 = 0.2;
-/// The posture term has settled when its null-space step is below this [rad].
-const POSTURE_TOLERANCE: f64 = 1e-8;
+/// The posture term has settled when its null-space step is below this [rad] (a micro-radian:
+/// far below anything the momentum feels).
+const POSTURE_TOLERANCE: f64 = 1e-6;
 
 impl StanceSolver {
     /// A solver of `tasks` on `model` holding the free joints at `posture` (nq).

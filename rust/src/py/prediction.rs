@@ -45,7 +45,7 @@ pub fn py_predict_momentum<'py>(
         None => ly.iter().zip(&ry).map(|(a, b)| 0.5 * (a + b)).collect(),
     };
     let guess = match q_guess.filter(|o| !o.is_none()) {
-        Some(g) => Some(to_table(py, g, "q_guess", None, 1)?),
+        Some(g) => Some(super::arrays::to_array(py, g, "q_guess")?.data),
         None => None,
     };
     let point = |v: &[f64], k: usize| V3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
