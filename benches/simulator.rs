@@ -1,46 +1,89 @@
-//! One simulation step of the paper's biped standing in double support under a joint PD
-//! (`cargo bench --bench simulator`), at 1, 2 and 4 solver iterations (4 is the default).
+//! One simulation step of a robot standing in double support (`cargo bench --bench simulator`):
+//! biped12, and G1 and Talos when `example-robot-data` is installed (see
+//! `common::example_robot_data`), at 1 and 4 solver iterations (1 is the walks' setting, 4 the
+//! default), held by the implicit joint PD with kp = 10 rad⁻¹ × effort limit, kd = 0.025 s × kp,
+//! only the feet colliding — the set-up of `benches/compare_simulators.py`, which times MuJoCo
+//! beside it. Plus biped12 under the explicit PD kp 200, kd 5 of the tests (the earlier bench).
 
 mod common;
 
 use std::hint::black_box;
 
-use common::{biped, standing_pose};
+use common::{biped, sim_robots, standing_pose};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use gzmp::sim::{SimSettings, Simulator};
+use gzmp::sim::{Collisions, JointPd, SimSettings, Simulator};
 
-fn step(c: &mut Criterion) {
+fn implicit(c: &mut Criterion) {
+    let mut group = c.benchmark_group("sim_step_implicit_pd");
+    for robot in sim_robots() {
+        for iterations in [1, 4] {
+            let settings = SimSettings {
+                iterations,
+                feet: robot.feet.clone(),
+                collisions: Collisions::None,
+                ..Default::default()
+            };
+            let mut sim = Simulator::new(&robot.model, settings).expect("simulator");
+            sim.reset(&robot.q0, None).expect("reset");
+            let target = robot.q0[7..].to_vec();
+            let zeros = vec![0.0; target.len()];
+            let pd = JointPd {
+                q_target: Some(&target),
+                v_target: None,
+                kp: &robot.kp,
+                kd: &robot.kd,
+            };
+            // Settle first so that the bench measures a steady double support.
+            for _ in 0..300 {
+                sim.step_pd(&zeros, &pd).expect("step");
+            }
+            group.bench_with_input(
+                BenchmarkId::new(robot.name, iterations),
+                &iterations,
+                |b, _| {
+                    b.iter(|| {
+                        sim.step_pd(black_box(&zeros), black_box(&pd))
+                            .expect("step")
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+fn explicit(c: &mut Criterion) {
     let model = biped();
     let q0 = standing_pose(model.nq);
-    let mut group = c.benchmark_group("sim_step_double_support");
-    for iterations in [1, 2, 4] {
+    let mut group = c.benchmark_group("sim_step_explicit_pd_biped12");
+    for iterations in [1, 4] {
         let settings = SimSettings {
             iterations,
             feet: vec!["l_foot".into(), "r_foot".into()],
+            collisions: Collisions::None,
             ..Default::default()
         };
         let mut sim = Simulator::new(&model, settings).expect("simulator");
         sim.reset(&q0, None).expect("reset");
-        // Settle first so that the bench measures a steady double support.
-        let pd = |sim: &Simulator| -> Vec<f64> {
-            let (q, v) = sim.state().expect("state");
-            (0..12)
-                .map(|j| 200.0 * (q0[7 + j] - q[7 + j]) - 5.0 * v[6 + j])
-                .collect()
+        let (mut q, mut v, mut tau) = (vec![0.0; model.nq], vec![0.0; model.nv], vec![0.0; 12]);
+        let mut step = |sim: &mut Simulator| {
+            sim.state_into(&mut q, &mut v).expect("state");
+            for j in 0..12 {
+                tau[j] = 200.0 * (q0[7 + j] - q[7 + j]) - 5.0 * v[6 + j];
+            }
+            sim.step(black_box(&tau)).expect("step");
         };
         for _ in 0..300 {
-            let tau = pd(&sim);
-            sim.step(&tau).expect("step");
+            step(&mut sim);
         }
-        let tau = pd(&sim);
         group.bench_with_input(
             BenchmarkId::new("iterations", iterations),
             &iterations,
-            |b, _| b.iter(|| sim.step(black_box(&tau)).expect("step")),
+            |b, _| b.iter(|| step(&mut sim)),
         );
     }
     group.finish();
 }
 
-criterion_group!(benches, step);
+criterion_group!(benches, implicit, explicit);
 criterion_main!(benches);

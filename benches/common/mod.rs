@@ -28,3 +28,172 @@ pub fn standing_pose(nq: usize) -> Vec<f64> {
     }
     q
 }
+
+/// The `robots` folder of PyPI `example-robot-data`: `$EXAMPLE_ROBOT_DATA`, else looked for in
+/// the active virtual environment (`$VIRTUAL_ENV`) and in the repository's `.venv`.
+pub fn example_robot_data() -> Option<std::path::PathBuf> {
+    if let Some(dir) = std::env::var_os("EXAMPLE_ROBOT_DATA") {
+        return Some(dir.into());
+    }
+    let mut envs: Vec<std::path::PathBuf> = Vec::new();
+    if let Some(venv) = std::env::var_os("VIRTUAL_ENV") {
+        envs.push(venv.into());
+    }
+    envs.push(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv"));
+    for env in envs {
+        let Ok(libs) = std::fs::read_dir(env.join("lib")) else {
+            continue;
+        };
+        for lib in libs.flatten() {
+            let dir = lib
+                .path()
+                .join("site-packages/cmeel.prefix/share/example-robot-data/robots");
+            if dir.is_dir() {
+                return Some(dir);
+            }
+        }
+    }
+    None
+}
+
+/// The URDF text with every `<inertial>` whose inertia tensor is all zero removed: gzmp's
+/// loader refuses a link with a mass and no rotational inertia (Talos' `rgbd_optical_frame`
+/// and four gripper links, 0.41 kg together); a loader fix is under way.
+pub fn strip_zero_inertia(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find("<inertial>") {
+        let Some(len) = rest[start..].find("</inertial>") else {
+            break;
+        };
+        let end = start + len + "</inertial>".len();
+        let block = &rest[start..end];
+        let zero = ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"].iter().all(|k| {
+            let key = format!("{k}=\"");
+            block.find(&key).is_none_or(|i| {
+                let value = &block[i + key.len()..];
+                value[..value.find('"').unwrap_or(0)]
+                    .trim()
+                    .parse::<f64>()
+                    .is_ok_and(|x| x == 0.0)
+            })
+        });
+        out.push_str(&rest[..start]);
+        if !zero {
+            out.push_str(block);
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// A robot for the simulator benches: model, feet, standing pose, implicit-PD gains.
+pub struct SimRobot {
+    pub name: &'static str,
+    pub model: Model,
+    pub feet: Vec<gzmp::sim::Foot>,
+    /// Standing on its feet, 0.1 mm above the ground.
+    pub q0: Vec<f64>,
+    /// kp = 10 rad⁻¹ × effort limit, kd = 0.025 s × kp (benches/compare_simulators.py).
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+}
+
+impl SimRobot {
+    fn new(name: &'static str, model: Model, feet: Vec<gzmp::sim::Foot>, q0: Vec<f64>) -> Self {
+        let kp: Vec<f64> = model.bodies[1..].iter().map(|b| 10.0 * b.effort).collect();
+        let kd = kp.iter().map(|k| 0.025 * k).collect();
+        Self {
+            name,
+            model,
+            feet,
+            q0,
+            kp,
+            kd,
+        }
+    }
+}
+
+/// Lifts `q` (its base height) so that the lowest point of the feet is 0.1 mm above the ground.
+fn on_the_ground(model: &Model, feet: &[gzmp::sim::Foot], mut q: Vec<f64>) -> Vec<f64> {
+    use gzmp::dynamics::geometry::Shape;
+    use gzmp::dynamics::kinematics::{frame_placement, placements};
+    use gzmp::sim::Foot;
+    let mut data = gzmp::dynamics::Data::new(model);
+    placements(model, &mut data, &q);
+    let mut lowest = f64::INFINITY;
+    for foot in feet {
+        match foot {
+            Foot::Sole(s) => {
+                let f = model.frame_index(&s.frame).expect("sole frame");
+                lowest = lowest.min(frame_placement(model, &data, f).trans.z);
+            }
+            Foot::Link(link) => {
+                for c in model.collisions.iter().filter(|c| c.link == *link) {
+                    let body = c.body.expect("a moving foot");
+                    let centre = data.o_m_i[body].compose(&c.placement).trans.z;
+                    if let Shape::Sphere { radius } = c.shape {
+                        lowest = lowest.min(centre - radius);
+                    }
+                }
+            }
+        }
+    }
+    q[2] -= lowest + 1e-4;
+    q
+}
+
+/// biped12 (knees bent), and G1 / Talos from `example-robot-data` when it is installed (see
+/// benches/compare_simulators.py for the set-up, the same there).
+pub fn sim_robots() -> Vec<SimRobot> {
+    use gzmp::sim::{Foot, Sole};
+    let model = biped();
+    let q0 = standing_pose(model.nq);
+    let mut robots = vec![SimRobot::new(
+        "biped12",
+        model,
+        vec!["l_foot".into(), "r_foot".into()],
+        q0,
+    )];
+    let Some(dir) = example_robot_data() else {
+        eprintln!(
+            "example-robot-data not found (set EXAMPLE_ROBOT_DATA to its robots folder): \
+             G1 and Talos skipped"
+        );
+        return robots;
+    };
+    let load = |path: &str| {
+        let text = std::fs::read_to_string(dir.join(path)).expect("URDF readable");
+        gzmp::dynamics::model_from_urdf_str(&strip_zero_inertia(&text), &UrdfOptions::default())
+            .expect("URDF loads")
+    };
+    let g1 = load("g1_description/urdf/g1_29dof_rev_1_0.urdf");
+    let feet: Vec<Foot> = vec![
+        "left_ankle_roll_link".into(),
+        "right_ankle_roll_link".into(),
+    ];
+    let q = on_the_ground(&g1, &feet, neutral(&g1));
+    robots.push(SimRobot::new("g1", g1, feet, q));
+    let talos = load("talos_data/robots/talos_reduced.urdf");
+    let feet: Vec<Foot> = ["left_sole_link", "right_sole_link"]
+        .iter()
+        .map(|f| {
+            Foot::Sole(Sole {
+                frame: f.to_string(),
+                offset: [0.0; 3],
+                size: [0.21, 0.13, 0.02],
+            })
+        })
+        .collect();
+    let q = on_the_ground(&talos, &feet, neutral(&talos));
+    robots.push(SimRobot::new("talos", talos, feet, q));
+    robots
+}
+
+/// The neutral configuration (base at the origin, upright).
+fn neutral(model: &Model) -> Vec<f64> {
+    let mut q = vec![0.0; model.nq];
+    q[6] = 1.0;
+    q
+}

@@ -328,18 +328,19 @@ impl PySimulator {
                 ))
             }
         };
-        let effort_limit =
-            match effort_limit {
-                "clamp" => EffortLimit::Clamp,
-                "error" => EffortLimit::Error,
-                "ignore" => EffortLimit::Ignore,
-                other => return Err(invalid(
+        let effort_limit = match effort_limit {
+            "clamp" => EffortLimit::Clamp,
+            "error" => EffortLimit::Error,
+            "ignore" => EffortLimit::Ignore,
+            other => {
+                return Err(invalid(
                     py,
                     format!(
                         "effort_limit must be \"clamp\", \"error\" or \"ignore\", got {other:?}"
                     ),
-                )),
-            };
+                ))
+            }
+        };
         let armature = match armature.filter(|a| !a.is_none()) {
             None => JointValues::Uniform(0.0),
             Some(a) => {
