@@ -1,6 +1,8 @@
 //! A rapier-based physics simulator for floating-base robots built from a gzmp `Model`:
-//! torque input, state in gzmp's convention, contact wrenches and the measured ZMP, pushes and
-//! the paper's random disturbance.
+//! torque input and an implicit joint PD (position actuators) with effort limits and armature,
+//! state in gzmp's convention, contact wrenches and the measured ZMP, pushes and the paper's
+//! random disturbance. The feet are data ([`Foot`]: a link's URDF shapes or a [`Sole`] box);
+//! the other URDF shapes collide or not ([`Collisions`]).
 //!
 //! * [`world`]: building the rapier world (bodies, multibody joints, colliders, ground).
 //! * [`simulator`]: stepping, reading and writing the state.

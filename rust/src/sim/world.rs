@@ -567,3 +567,82 @@ fn colliders(model: &Model, settings: &SimSettings) -> Result<Vec<ColliderSpec>>
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::{model_from_urdf_file, UrdfOptions};
+
+    fn biped() -> Model {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("python/gzmp/models/biped12.urdf");
+        model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12 loads")
+    }
+
+    fn sole(frame: &str) -> Foot {
+        Foot::Sole(Sole {
+            frame: frame.into(),
+            offset: [0.0; 3],
+            size: [0.14, 0.08, 0.02],
+        })
+    }
+
+    #[test]
+    fn colliders_follow_the_feet_and_the_collision_setting() {
+        let model = biped();
+        let n_shapes = model.collisions.len();
+        let count = |feet: Vec<Foot>, collisions| {
+            let settings = SimSettings {
+                feet,
+                collisions,
+                ..Default::default()
+            };
+            let robot = build(&model, &settings).expect("builds");
+            let per_foot: Vec<usize> = robot.feet.iter().map(Vec::len).collect();
+            // user_data is the foot index + 1, 0 elsewhere
+            for (k, colliders) in robot.feet.iter().enumerate() {
+                for c in colliders {
+                    assert_eq!(robot.world.colliders[*c].user_data, k as u128 + 1);
+                }
+            }
+            for c in &robot.others {
+                assert_eq!(robot.world.colliders[*c].user_data, 0);
+            }
+            (per_foot, robot.others.len())
+        };
+        let feet = || vec![Foot::from("l_foot"), Foot::from("r_foot")];
+        assert_eq!(count(feet(), Collisions::All), (vec![1, 1], n_shapes - 2));
+        assert_eq!(count(feet(), Collisions::None), (vec![1, 1], 0));
+        assert_eq!(count(Vec::new(), Collisions::All), (vec![], n_shapes));
+        // a sole replaces the URDF shapes of its body (l_sole is on the l_foot body)
+        let soles = vec![sole("l_sole"), Foot::from("r_foot")];
+        assert_eq!(count(soles, Collisions::All), (vec![1, 1], n_shapes - 2));
+    }
+
+    #[test]
+    fn bad_feet_are_refused_by_name() {
+        let model = biped();
+        let refuse = |feet: Vec<Foot>, needle: &str| {
+            let settings = SimSettings {
+                feet,
+                ..Default::default()
+            };
+            let err = build(&model, &settings).err().expect("refused").to_string();
+            assert!(err.contains(needle), "{err:?} should name {needle:?}");
+        };
+        refuse(vec![Foot::from("l_sole")], "l_sole"); // a frame without shapes
+        refuse(vec![sole("nose")], "nose");
+        refuse(vec![Foot::from("l_foot"), Foot::from("l_foot")], "twice");
+        let mut bad = sole("l_sole");
+        if let Foot::Sole(s) = &mut bad {
+            s.size[1] = 0.0;
+        }
+        refuse(vec![bad], "size");
+        let settings = SimSettings {
+            armature: JointValues::PerJoint(vec![0.1; 3]),
+            ..Default::default()
+        };
+        let err = build(&model, &settings).err().expect("refused").to_string();
+        assert!(err.contains("armature"), "{err}");
+    }
+}
