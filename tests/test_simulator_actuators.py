@@ -177,7 +177,7 @@ def _stands(sim: gzmp.Simulator, q0: np.ndarray) -> bool:
 # The one cell where the stance itself is unstable: at the bent-knee pose kp = 30 N·m/rad is
 # below the gravitational stiffness of the upper body over the ankles, and the biped tips over
 # slowly whatever the integrator (explicit torques too; MuJoCo tips the same way, more slowly:
-# 0.12 rad after 6 s). A stable integrator must not blow up there, but cannot make it stand.
+# 0.24 rad after 6 s). A stable integrator must not blow up there, but cannot make it stand.
 TIPS_OVER = {("bent knees", 30.0, 0.3)}
 
 

@@ -18,7 +18,9 @@
 //! **Effort limits.** A joint whose torque estimate τ + kp (q* − q) + kd (v* − v) at the start
 //! of the step exceeds its URDF effort limit is clamped for that step ([`EffortLimit::Clamp`]:
 //! it gets the constant torque ± limit and no spring or damper, as MuJoCo clamps an actuator to
-//! its force range) or refused ([`EffortLimit::Error`]).
+//! its force range) or refused ([`EffortLimit::Error`]). The decision uses the start of the step:
+//! an unclamped implicit joint's acted torque can end the step beyond its limit (the next step
+//! then clamps it).
 
 use rapier3d_f64::math::Vector;
 
