@@ -80,7 +80,6 @@ pub fn example_robot_data() -> Option<std::path::PathBuf> {
     None
 }
 
-
 /// A robot for the simulator benches: model, feet, standing pose, implicit-PD gains.
 pub struct SimRobot {
     pub name: &'static str,

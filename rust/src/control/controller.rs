@@ -458,15 +458,33 @@ impl Controller {
         Ok(())
     }
 
-    /// One tick: joint torques that realise the targets at state (q, v).
+    /// One tick: joint torques that realise the targets at state (q, v). The steps: measure
+    /// the state's kinematics, assemble the tasks, add the stance constraints, solve for v̇,
+    /// then split the reaction over the feet and take τ from the RNEA.
     pub fn compute(&mut self, q: &[f64], v: &[f64], targets: &Targets) -> Result<&ControlOutput> {
         self.check(q, v, targets)?;
-        let model = &self.model;
-        let nv = model.nv;
-        let mass = model.mass();
-        let data = &mut self.data;
+        let now = self.measure(q, v);
+        let (com_error, ham_error) = self.add_tasks(q, v, targets, &now);
+        let stance = [targets.feet[0].contact, targets.feet[1].contact];
+        let nc = self.add_contacts(stance, &now);
+        let vdot = self.kkt.solve(nc)?;
+        self.output.acceleration.copy_from_slice(vdot);
+        self.torques(q, v, stance, &now)?;
+        // Integral states.
+        let dt = self.settings.dt;
+        self.com_integral += com_error * dt;
+        for (integral, error) in self.ham_integral.iter_mut().zip(ham_error) {
+            *integral += error * dt;
+        }
+        Ok(&self.output)
+    }
 
-        // Velocity-product terms (a = 0): Ȧ_g v and the soles' J̇ v, then the state itself.
+    /// The kinematics of (q, v) the tasks need: velocity-product terms (a = 0: Ȧ_g v, the
+    /// soles' and the base's J̇ v), their placements and velocities, the COM and the centroidal
+    /// momentum; A_g and the Jacobians into the workspace.
+    fn measure(&mut self, q: &[f64], v: &[f64]) -> Measured {
+        let model = &self.model;
+        let data = &mut self.data;
         let h_bias = centroidal_map_dot_v(model, data, q, v);
         let sole = |f: usize| -> SoleState {
             (
@@ -475,8 +493,8 @@ impl Controller {
                 frame_classical_acceleration(model, data, f, Reference::LocalWorldAligned),
             )
         };
-        let feet_now = [sole(self.feet[0]), sole(self.feet[1])];
-        let (base_now, base_velocity, base_bias) = sole(self.base);
+        let feet = [sole(self.feet[0]), sole(self.feet[1])];
+        let base = sole(self.base);
         let (h, _) = centroidal_momentum(model, data);
         let com = centroidal_map(model, data, q, &mut self.ag);
         for (i, &f) in self.feet.iter().enumerate() {
@@ -495,19 +513,41 @@ impl Controller {
             Reference::LocalWorldAligned,
             &mut self.base_jacobian,
         );
-        let com_vel = h.lin / mass;
-        let ham = [h.ang.x, h.ang.y];
+        Measured {
+            h_bias,
+            feet,
+            base,
+            com,
+            com_velocity: h.lin / model.mass(),
+            ham: [h.ang.x, h.ang.y],
+        }
+    }
 
+    /// The weighted least-squares tasks: COM, HAM, base orientation, swing soles, posture,
+    /// joint limits and the ε regularisation. Returns the COM and HAM errors (for the
+    /// integral terms).
+    fn add_tasks(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        targets: &Targets,
+        now: &Measured,
+    ) -> (V3, [f64; 2]) {
+        let nv = self.model.nv;
+        let mass = self.model.mass();
         let s = &self.settings;
         let kkt = &mut self.kkt;
         kkt.clear();
         let rows = &mut self.rows;
+        let h_bias = &now.h_bias;
 
         // COM: J = A_g[0:3] / M, bias Ȧ_g v / M.
         let [r_d, rd_d, rdd_d] = targets.com;
-        let e = r_d - com;
-        let com_acc =
-            rdd_d + (rd_d - com_vel) * s.com.kv + e * s.com.kp + self.com_integral * s.com.ki;
+        let e = r_d - now.com;
+        let com_acc = rdd_d
+            + (rd_d - now.com_velocity) * s.com.kv
+            + e * s.com.kp
+            + self.com_integral * s.com.ki;
         for (dst, a) in rows[..3 * nv].iter_mut().zip(&self.ag[..3 * nv]) {
             *dst = a / mass;
         }
@@ -524,7 +564,7 @@ impl Controller {
             let [h_d, hd_d] = targets.ham;
             let mut target = [0.0; 2];
             for a in 0..2 {
-                ham_error[a] = h_d[a] - ham[a];
+                ham_error[a] = h_d[a] - now.ham[a];
                 let bias = if a == 0 { h_bias.ang.x } else { h_bias.ang.y };
                 target[a] =
                     hd_d[a] + s.ham.kv * ham_error[a] + s.ham.kp * self.ham_integral[a] - bias;
@@ -534,6 +574,7 @@ impl Controller {
 
         // Base orientation: the angular rows of its frame Jacobian.
         let (rot_d, omega_d, omega_dot_d) = targets.base;
+        let (base_now, base_velocity, base_bias) = &now.base;
         let base_acc = omega_dot_d
             + (omega_d - base_velocity.ang) * s.base.kv
             + log3(&(rot_d * base_now.rot.transpose())) * s.base.kp
@@ -549,7 +590,7 @@ impl Controller {
             if foot.contact {
                 continue;
             }
-            let (x, vel, bias) = &feet_now[i];
+            let (x, vel, bias) = &now.feet[i];
             let dp = foot.placement.trans - x.trans;
             let dr = log3(&(foot.placement.rot * x.rot.transpose()));
             let lin = foot.acceleration.lin
@@ -564,9 +605,8 @@ impl Controller {
             kkt.add_task(&self.foot_jacobians[i], &target, s.swing_weight);
         }
 
-        // Posture (joints only, towards the configuration at reset), stronger off the legs,
-        // and the ε regularisation.
-        difference(model, q, &self.posture, &mut self.posture_error);
+        // Posture (joints only, towards the configuration at reset), stronger off the legs.
+        difference(&self.model, q, &self.posture, &mut self.posture_error);
         for (c, (e, vc)) in self.posture_error.iter().zip(v).enumerate().skip(6) {
             kkt.add_diagonal(c, s.posture.kp * e - s.posture.kv * vc, s.posture_weight);
         }
@@ -597,28 +637,39 @@ impl Controller {
         for c in 0..nv {
             kkt.add_diagonal(c, 0.0, s.regularization);
         }
+        (e, ham_error)
+    }
 
-        // Stance soles as constraints: Jc v̇ = −J̇c v − k_c Jc v.
-        let stance = [targets.feet[0].contact, targets.feet[1].contact];
+    /// The stance soles as hard constraints, Jc v̇ = −J̇c v − k_c Jc v; returns their rows.
+    fn add_contacts(&mut self, stance: [bool; 2], now: &Measured) -> usize {
+        let nv = self.model.nv;
+        let damping = self.settings.contact_damping;
+        let kkt = &mut self.kkt;
         let mut nc = 0;
-        for i in 0..2 {
-            if !stance[i] {
+        for ((standing, (_, vel, bias)), jacobian) in
+            stance.iter().zip(&now.feet).zip(&self.foot_jacobians)
+        {
+            if !standing {
                 continue;
             }
-            let (_, vel, bias) = &feet_now[i];
             let (b, w) = (bias.to_array(), vel.to_array());
-            kkt.constraints[nc * nv..(nc + 6) * nv].copy_from_slice(&self.foot_jacobians[i]);
+            kkt.constraints[nc * nv..(nc + 6) * nv].copy_from_slice(jacobian);
             for r in 0..6 {
-                kkt.constraint_rhs[nc + r] = -b[r] - s.contact_damping * w[r];
+                kkt.constraint_rhs[nc + r] = -b[r] - damping * w[r];
             }
             nc += 6;
         }
-        let vdot = kkt.solve(nc)?;
-        self.output.acceleration.copy_from_slice(vdot);
-        let vdot = &self.output.acceleration;
+        nc
+    }
 
-        // Total reaction from the centroidal equations: ḣ = A_g v̇ + Ȧ_g v = f_c + M g.
-        let mut hdot = h_bias.to_array();
+    /// From the solved v̇ (in `output.acceleration`): the total reaction (ḣ = A_g v̇ + Ȧ_g v =
+    /// f_c + M g), its split over the stance feet, and τ from the RNEA with those wrenches.
+    fn torques(&mut self, q: &[f64], v: &[f64], stance: [bool; 2], now: &Measured) -> Result<()> {
+        let model = &self.model;
+        let nv = model.nv;
+        let mass = model.mass();
+        let vdot = &self.output.acceleration;
+        let mut hdot = now.h_bias.to_array();
         for (r, x) in hdot.iter_mut().enumerate() {
             *x += self.ag[r * nv..(r + 1) * nv]
                 .iter()
@@ -628,8 +679,9 @@ impl Controller {
         }
         let force = V3::new(hdot[0], hdot[1], hdot[2]) - model.gravity * mass;
         let moment_com = V3::new(hdot[3], hdot[4], hdot[5]);
-        let soles = [feet_now[0].0.trans, feet_now[1].0.trans];
-        let split = split_reaction(force, moment_com, com, soles, stance);
+        let soles = [now.feet[0].0.trans, now.feet[1].0.trans];
+        let split = split_reaction(force, moment_com, now.com, soles, stance);
+        let data = &mut self.data;
         self.external.fill(Force::zero());
         for i in 0..2 {
             let w = split.wrenches[i];
@@ -644,7 +696,6 @@ impl Controller {
             };
             self.external[body] += data.o_m_i[body].inv_act_force(&world);
         }
-
         rnea(
             model,
             data,
@@ -654,15 +705,14 @@ impl Controller {
             Some(&self.external),
             Gravity::Included,
         );
-        let base_residual = data.out[..6].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         let out = &mut self.output;
+        out.base_residual = data.out[..6].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         out.tau.copy_from_slice(&data.out[6..nv]);
         out.wrenches = split.wrenches;
         out.zmp = split.zmp;
-        out.com = com;
-        out.com_velocity = com_vel;
-        out.ham = ham;
-        out.base_residual = base_residual;
+        out.com = now.com;
+        out.com_velocity = now.com_velocity;
+        out.ham = now.ham;
         if out.tau.iter().any(|x| !x.is_finite()) {
             return Err(Error::NotConverged {
                 what: "whole-body inverse dynamics (non-finite torques)",
@@ -670,14 +720,18 @@ impl Controller {
                 change: f64::NAN,
             });
         }
-
-        // Integral states.
-        self.com_integral += e * s.dt;
-        for (integral, error) in self.ham_integral.iter_mut().zip(ham_error) {
-            *integral += error * s.dt;
-        }
-        Ok(&self.output)
+        Ok(())
     }
+}
+
+/// What [`Controller::measure`] gives the tasks.
+struct Measured {
+    h_bias: Force,
+    feet: [SoleState; 2],
+    base: SoleState,
+    com: V3,
+    com_velocity: V3,
+    ham: [f64; 2],
 }
 
 #[cfg(test)]

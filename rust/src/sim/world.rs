@@ -577,13 +577,7 @@ fn colliders(model: &Model, settings: &SimSettings) -> Result<Vec<ColliderSpec>>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::{model_from_urdf_file, UrdfOptions};
-
-    fn biped() -> Model {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("python/gzmp/models/biped12.urdf");
-        model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12 loads")
-    }
+    use crate::robot::testing::biped12_model as biped;
 
     fn sole(frame: &str) -> Foot {
         Foot::Sole(Sole {
