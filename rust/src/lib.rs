@@ -25,6 +25,14 @@ pub mod walk;
 #[cfg(feature = "python")]
 mod py;
 
+/// The benches' inputs (the packaged biped as a model and a robot), shared by the unit tests:
+/// one source of test robots for `cargo test`, `cargo bench` and `rust/tests/`.
+#[cfg(test)]
+#[path = "../../benches/common/mod.rs"]
+pub(crate) mod bench_inputs;
+#[cfg(test)]
+extern crate self as gzmp;
+
 pub use error::{Error, Result};
 pub use pattern::{Generator, GeneratorConfig, ModelKind, PatternSample, PreviewGains, Trajectory};
 pub use robot::{Robot, RobotDescription};

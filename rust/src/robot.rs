@@ -418,40 +418,11 @@ fn joint_value(q: &[f64], kind: JointKind, idx: usize) -> f64 {
     }
 }
 
-/// Test inputs shared by the unit tests of the crate: biped12 as a [`Robot`] with bent knees.
+/// Test inputs of the crate's unit tests: the benches' (`benches/common`).
 #[cfg(test)]
 pub(crate) mod testing {
-    use super::*;
-    use crate::dynamics::urdf::{model_from_urdf_file, UrdfOptions};
-
-    /// The packaged biped's URDF as a model.
-    pub fn biped12_model() -> Model {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("python/gzmp/robots/biped12/biped12.urdf");
-        model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf")
-    }
-
-    /// biped12 with its soles, knees bent at 0.7 rad.
-    pub fn biped12() -> Robot {
-        let posture = ["l", "r"]
-            .iter()
-            .flat_map(|s| {
-                [
-                    (format!("{s}_hip_pitch"), -0.35),
-                    (format!("{s}_knee"), 0.7),
-                    (format!("{s}_ankle_pitch"), -0.35),
-                ]
-            })
-            .collect();
-        let d = RobotDescription {
-            left_foot: "l_sole".into(),
-            right_foot: "r_sole".into(),
-            sole_size: [0.14, 0.08],
-            posture,
-            ..Default::default()
-        };
-        Robot::new(&biped12_model(), &d).expect("biped12 robot")
-    }
+    pub use crate::bench_inputs::{biped as biped12_model, biped_robot as biped12};
+    use crate::dynamics::Model;
 
     /// The bent-knee posture with the base 0.43 m up.
     pub fn bent_knee_pose(model: &Model) -> Vec<f64> {

@@ -5,12 +5,14 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+#[path = "../../benches/common/mod.rs"]
+mod common;
+
 use gzmp::control::{Controller, ControllerSettings, FootTarget, Targets};
 use gzmp::dynamics::centroidal::com_at;
 use gzmp::dynamics::kinematics::{frame_placement, placements};
 use gzmp::dynamics::spatial::{Motion, M3, V3};
-use gzmp::dynamics::{model_from_urdf_file, Data, UrdfOptions};
-use gzmp::robot::{Robot, RobotDescription};
+use gzmp::dynamics::Data;
 
 struct Counting;
 
@@ -44,30 +46,6 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn biped() -> Robot {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("python/gzmp/robots/biped12/biped12.urdf");
-    let model = model_from_urdf_file(&path, &UrdfOptions::default()).expect("biped12.urdf");
-    let posture = ["l", "r"]
-        .iter()
-        .flat_map(|s| {
-            [
-                (format!("{s}_hip_pitch"), -0.35),
-                (format!("{s}_knee"), 0.7),
-                (format!("{s}_ankle_pitch"), -0.35),
-            ]
-        })
-        .collect();
-    let d = RobotDescription {
-        left_foot: "l_sole".into(),
-        right_foot: "r_sole".into(),
-        sole_size: [0.14, 0.08],
-        posture,
-        ..Default::default()
-    };
-    Robot::new(&model, &d).expect("robot")
-}
-
 #[test]
 fn the_counter_sees_an_allocation() {
     let before = allocations();
@@ -77,7 +55,7 @@ fn the_counter_sees_an_allocation() {
 
 #[test]
 fn a_controller_tick_allocates_nothing() {
-    let robot = biped();
+    let robot = common::biped_robot();
     let model = &robot.model;
     let mut q = robot.posture.clone();
     q[2] = 0.43;
