@@ -9,8 +9,11 @@
 
 use nalgebra::{DMatrix, SMatrix};
 
-use super::modes::{spectral_radius, undetectable_mode, unstabilizable_mode, BadMode};
-use crate::error::{Error, Result};
+use super::error::{DareError, Defect};
+use super::modes::{spectral_radius, undetectable_mode, unstabilizable_mode};
+
+/// The result of a Riccati computation.
+pub type Result<T> = std::result::Result<T, DareError>;
 
 /// Solver settings.
 #[derive(Debug, Clone)]
@@ -75,19 +78,6 @@ fn to_dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix
     DMatrix::from_fn(R, C, |i, j| m[(i, j)])
 }
 
-fn describe(mode: &BadMode, names: &[String]) -> String {
-    let parts: Vec<String> = mode
-        .states
-        .iter()
-        .map(|&i| names.get(i).cloned().unwrap_or_else(|| format!("x[{i}]")))
-        .collect();
-    format!(
-        "{} (|λ| = {:.6})",
-        parts.join(", "),
-        mode.eigenvalue_magnitude
-    )
-}
-
 /// Checks that the problem data are admissible: finite, Q symmetric PSD, R symmetric PD.
 fn validate<const N: usize, const M: usize>(
     a: &SMatrix<f64, N, N>,
@@ -102,31 +92,37 @@ fn validate<const N: usize, const M: usize>(
         ("R", is_finite(r)),
     ] {
         if !ok {
-            return Err(crate::invalid!("Riccati data {name} contains NaN or Inf"));
+            return Err(DareError::InvalidData(format!(
+                "Riccati data {name} contains NaN or Inf"
+            )));
         }
     }
     let sym_tol = |m: f64| 1e-12 * m.max(f64::MIN_POSITIVE);
     if (q - q.transpose()).amax() > sym_tol(q.amax()) {
-        return Err(crate::invalid!("state weight Q must be symmetric"));
+        return Err(DareError::InvalidData(
+            "state weight Q must be symmetric".into(),
+        ));
     }
     if (r - r.transpose()).amax() > sym_tol(r.amax()) {
-        return Err(crate::invalid!("input weight R must be symmetric"));
+        return Err(DareError::InvalidData(
+            "input weight R must be symmetric".into(),
+        ));
     }
     let q_min = nalgebra::SymmetricEigen::new(to_dynamic(q))
         .eigenvalues
         .min();
     if q_min < -1e-12 * q.amax() {
-        return Err(crate::invalid!(
+        return Err(DareError::InvalidData(format!(
             "state weight Q must be positive semidefinite (smallest eigenvalue {q_min:.3e})"
-        ));
+        )));
     }
     let r_min = nalgebra::SymmetricEigen::new(to_dynamic(r))
         .eigenvalues
         .min();
     if r_min.is_nan() || r_min <= 0.0 {
-        return Err(crate::invalid!(
+        return Err(DareError::InvalidData(format!(
             "input weight R must be positive definite (smallest eigenvalue {r_min:.3e})"
-        ));
+        )));
     }
     Ok(())
 }
@@ -147,7 +143,7 @@ fn evaluate<const N: usize, const M: usize>(
 ) -> Result<Evaluation<N, M>> {
     let pb = p * b;
     let gain_inverse = (r + b.transpose() * pb).try_inverse().ok_or_else(|| {
-        Error::NoStabilizingSolution("R + BᵀPB is singular: no optimal gain exists".into())
+        DareError::NoStabilizingSolution("R + BᵀPB is singular: no optimal gain exists".into())
     })?;
     let k = gain_inverse * (pb.transpose() * a);
     let mut residual = a.transpose() * p * a - a.transpose() * pb * k + q - p;
@@ -208,7 +204,7 @@ pub fn solve_dare<const N: usize, const M: usize>(
     validate(a, b, q, r)?;
     match iterate(a, b, q, r, options) {
         Ok(solution) => Ok(solution),
-        Err(err @ Error::InvalidArgument(_)) => Err(err),
+        Err(err @ DareError::InvalidData(_)) => Err(err),
         Err(err) => Err(diagnose(a, b, q, &options.state_names).unwrap_or(err)),
     }
 }
@@ -219,21 +215,16 @@ pub fn diagnose<const N: usize, const M: usize>(
     b: &SMatrix<f64, N, M>,
     q: &SMatrix<f64, N, N>,
     state_names: &[String],
-) -> Option<Error> {
+) -> Option<DareError> {
     let (a_dyn, b_dyn, q_dyn) = (to_dynamic(a), to_dynamic(b), to_dynamic(q));
-    if let Some(mode) = unstabilizable_mode(&a_dyn, &b_dyn) {
-        return Some(Error::NoStabilizingSolution(format!(
-            "no stabilizing Riccati solution: the mode of {} is not stabilizable (the input \
-             cannot reach it)",
-            describe(&mode, state_names)
-        )));
-    }
-    undetectable_mode(&a_dyn, &q_dyn).map(|mode| {
-        Error::NoStabilizingSolution(format!(
-            "no stabilizing Riccati solution: the mode of {} is not detectable (neither weighted \
-             nor seen through the weighted states); give it a positive weight",
-            describe(&mode, state_names)
-        ))
+    let (mode, defect) = match unstabilizable_mode(&a_dyn, &b_dyn) {
+        Some(mode) => (mode, Defect::Unstabilizable),
+        None => (undetectable_mode(&a_dyn, &q_dyn)?, Defect::Undetectable),
+    };
+    Some(DareError::UnreachableMode {
+        mode,
+        defect,
+        names: state_names.to_vec(),
     })
 }
 
@@ -248,7 +239,7 @@ fn iterate<const N: usize, const M: usize>(
     // SDA: A₀ = A, G₀ = B R⁻¹ Bᵀ, H₀ = Q; Hₖ → P.
     let r_inv = r
         .try_inverse()
-        .ok_or_else(|| crate::invalid!("R is singular"))?;
+        .ok_or_else(|| DareError::InvalidData("R is singular".into()))?;
     let mut ak = *a;
     let mut gk = b * r_inv * b.transpose();
     symmetrize(&mut gk);
@@ -259,7 +250,7 @@ fn iterate<const N: usize, const M: usize>(
     while iterations < options.max_iterations {
         iterations += 1;
         let w_inv = (identity + gk * hk).try_inverse().ok_or_else(|| {
-            Error::NoStabilizingSolution("doubling broke down: I + G H is singular".into())
+            DareError::NoStabilizingSolution("doubling broke down: I + G H is singular".into())
         })?;
         let w_a = w_inv * ak;
         let w_g = w_inv * gk;
@@ -279,7 +270,7 @@ fn iterate<const N: usize, const M: usize>(
         }
     }
     if change.is_nan() || change > options.tolerance.max(1e-12) {
-        return Err(Error::NotConverged {
+        return Err(DareError::NotConverged {
             what: "Riccati doubling (SDA)",
             iterations,
             change,
@@ -306,19 +297,19 @@ fn iterate<const N: usize, const M: usize>(
         eval = next;
     }
     let closed_loop = a - b * eval.k;
-    let rho = spectral_radius(&to_dynamic(&closed_loop)).ok_or(Error::NotConverged {
+    let rho = spectral_radius(&to_dynamic(&closed_loop)).ok_or(DareError::NotConverged {
         what: "closed-loop eigenvalues (Schur)",
         iterations: 10_000,
         change,
     })?;
     if rho.is_nan() || rho >= 1.0 {
-        return Err(Error::NoStabilizingSolution(format!(
+        return Err(DareError::NoStabilizingSolution(format!(
             "the Riccati solution does not stabilize: closed-loop spectral radius {rho:.12e}"
         )));
     }
     let residual = eval.residual.norm() / p_norm(&p);
     if residual.is_nan() || residual > options.max_residual {
-        return Err(Error::NotConverged {
+        return Err(DareError::NotConverged {
             what: "Riccati equation (relative residual)",
             iterations,
             change: residual,
@@ -385,9 +376,15 @@ mod tests {
             ..Default::default()
         };
         let err = solve_dare(&a, &b, &q, &Matrix2::identity(), &options).unwrap_err();
+        let msg = err.to_string();
         match err {
-            Error::NoStabilizingSolution(msg) => {
-                assert!(msg.contains("h") && msg.contains("detectable"))
+            DareError::UnreachableMode { mode, defect, .. } => {
+                assert_eq!(defect, Defect::Undetectable);
+                assert_eq!(mode.states, vec![1]);
+                assert!(
+                    msg.contains("the mode of h") && msg.contains("detectable"),
+                    "{msg}"
+                );
             }
             other => panic!("unexpected {other:?}"),
         }
@@ -403,6 +400,6 @@ mod tests {
             &DareOptions::default(),
         )
         .unwrap_err();
-        assert!(matches!(err, Error::InvalidArgument(_)));
+        assert!(matches!(err, DareError::InvalidData(_)));
     }
 }
