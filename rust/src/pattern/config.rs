@@ -3,7 +3,7 @@
 use crate::error::Result;
 use crate::invalid;
 
-use super::models::{GENERAL_NU, GENERAL_NX, TABLE_CART_NU, TABLE_CART_NX};
+use super::layout::{StateLayout, GENERAL, TABLE_CART};
 
 /// Longest preview horizon accepted (samples). 10⁵ samples is 500 s at 5 ms, far past any
 /// useful preview; the bound keeps a typo such as 10⁹ from allocating gigabytes.
@@ -38,20 +38,22 @@ impl ModelKind {
         }
     }
 
+    /// Where r, ṙ, r̈, H, Ḣ sit in this model's state (the one definition of the layout).
+    pub fn layout(self) -> &'static StateLayout {
+        match self {
+            Self::TableCart => &TABLE_CART,
+            Self::General => &GENERAL,
+        }
+    }
+
     /// State dimension nx.
     pub fn nx(self) -> usize {
-        match self {
-            Self::TableCart => TABLE_CART_NX,
-            Self::General => GENERAL_NX,
-        }
+        self.layout().nx
     }
 
     /// Input dimension nu.
     pub fn nu(self) -> usize {
-        match self {
-            Self::TableCart => TABLE_CART_NU,
-            Self::General => GENERAL_NU,
-        }
+        self.layout().nu
     }
 }
 
@@ -68,8 +70,9 @@ pub struct GeneratorConfig {
     pub gravity: f64,
     /// Total mass M [kg] (general model; unused by the table-cart model).
     pub mass: f64,
-    /// Preview horizon N_L [samples].
-    pub preview_steps: usize,
+    /// Preview horizon N_L [samples]; `None` previews to the end of the reference and beyond
+    /// (N_L → ∞, the reference held at its last value).
+    pub preview_steps: Option<usize>,
     /// ZMP-error weight Q_e, (2, 2).
     pub q_e: [f64; 4],
     /// Weight on ΔX, (nx, nx). `None`: zero for the table-cart model and
@@ -96,7 +99,7 @@ impl GeneratorConfig {
             com_height: 0.3,
             gravity: 9.81,
             mass: 16.424,
-            preview_steps: 400,
+            preview_steps: Some(400),
             q_e: [1.0, 0.0, 0.0, 1.0],
             q_x: None,
             lambda_h: 10.0,
@@ -111,8 +114,8 @@ impl GeneratorConfig {
             return q.clone();
         }
         let mut q = vec![0.0; nx * nx];
-        if self.model == ModelKind::General {
-            for i in 4..6 {
+        if let Some(h) = self.model.layout().ham {
+            for i in StateLayout::pair(h) {
                 q[i * nx + i] = self.lambda_h;
             }
         }
@@ -134,11 +137,13 @@ impl GeneratorConfig {
         positive("com_height", self.com_height, "m")?;
         positive("gravity", self.gravity, "m/s²")?;
         positive("mass", self.mass, "kg")?;
-        if self.preview_steps == 0 || self.preview_steps > MAX_PREVIEW_STEPS {
-            return Err(invalid!(
-                "preview_steps must be in 1..={MAX_PREVIEW_STEPS} samples, got {}",
-                self.preview_steps
-            ));
+        if let Some(n_l) = self.preview_steps {
+            if n_l == 0 || n_l > MAX_PREVIEW_STEPS {
+                return Err(invalid!(
+                    "preview_steps must be in 1..={MAX_PREVIEW_STEPS} samples (or None for an \
+                     infinite preview), got {n_l}"
+                ));
+            }
         }
         if !self.lambda_h.is_finite() || self.lambda_h < 0.0 {
             return Err(invalid!(

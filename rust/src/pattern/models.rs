@@ -1,19 +1,13 @@
 //! The pattern models as discrete systems `X(k+1) = A X(k) + B U(k)`, `p(k) = C X(k)`.
 //!
-//! Every block is 2-D (x, y). Table-cart (eq. 3): X = (r, ṙ, r̈), U = u (jerk).
-//! General (eq. 11): X = (r, ṙ, H, r̈, Ḣ), U = (u, w) = (jerk, Ḧ), and
-//! `C = [I, 0, 0, −T_c² I, S/(M g)]`, S = [[0, −1], [1, 0]], T_c² = z_c / g.
+//! Every block is 2-D (x, y); the blocks sit where [`super::layout`] says. Table-cart
+//! (eq. 3): X = (r, ṙ, r̈), U = u (jerk). General (eq. 11): X = (r, ṙ, H, r̈, Ḣ),
+//! U = (u, w) = (jerk, Ḧ), and `C = [I, 0, 0, −T_c² I, S/(M g)]`, S = [[0, −1], [1, 0]],
+//! T_c² = z_c / g. Jerk and Ḧ are constant over a period, so the discretization is exact.
 
 use nalgebra::SMatrix;
 
-/// Table-cart state dimension (r, ṙ, r̈).
-pub const TABLE_CART_NX: usize = 6;
-/// Table-cart input dimension (jerk).
-pub const TABLE_CART_NU: usize = 2;
-/// General state dimension (r, ṙ, H, r̈, Ḣ).
-pub const GENERAL_NX: usize = 10;
-/// General input dimension (jerk, Ḧ).
-pub const GENERAL_NU: usize = 4;
+use super::layout::{StateLayout, GENERAL, TABLE_CART};
 
 /// Sets block (i, j) of 2×2 blocks to `s · I₂`.
 fn set_block<const R: usize, const C: usize>(
@@ -26,31 +20,51 @@ fn set_block<const R: usize, const C: usize>(
     m[(2 * i + 1, 2 * j + 1)] = s;
 }
 
+/// (A, B, C) of the model laid out as `l`: a triple integrator from the jerk to r, a double
+/// integrator from Ḧ to H when the layout has H, and the ZMP of eq. 9.
+fn system<const NX: usize, const NU: usize>(
+    l: &StateLayout,
+    dt: f64,
+    z_c: f64,
+    g: f64,
+    mass: f64,
+) -> (
+    SMatrix<f64, NX, NX>,
+    SMatrix<f64, NX, NU>,
+    SMatrix<f64, 2, NX>,
+) {
+    assert!(l.nx == NX && l.nu == NU, "layout and matrix sizes differ");
+    let mut a = SMatrix::<f64, NX, NX>::identity();
+    let mut b = SMatrix::<f64, NX, NU>::zeros();
+    let mut c = SMatrix::<f64, 2, NX>::zeros();
+    let (r, rd, rdd) = (l.com, l.com_vel, l.com_acc);
+    set_block(&mut a, r, rd, dt);
+    set_block(&mut a, r, rdd, dt * dt / 2.0);
+    set_block(&mut a, rd, rdd, dt);
+    set_block(&mut b, r, l.jerk, dt * dt * dt / 6.0);
+    set_block(&mut b, rd, l.jerk, dt * dt / 2.0);
+    set_block(&mut b, rdd, l.jerk, dt);
+    set_block(&mut c, 0, r, 1.0);
+    set_block(&mut c, 0, rdd, -z_c / g);
+    if let (Some(h), Some(hd), Some(w)) = (l.ham, l.ham_rate, l.ham_acc) {
+        set_block(&mut a, h, hd, dt);
+        set_block(&mut b, h, w, dt * dt / 2.0);
+        set_block(&mut b, hd, w, dt);
+        // S Ḣ / (M g): p_x −= Ḣ_y/(M g), p_y += Ḣ_x/(M g).
+        let [hd_x, hd_y] = StateLayout::pair(hd);
+        c[(0, hd_y)] = -1.0 / (mass * g);
+        c[(1, hd_x)] = 1.0 / (mass * g);
+    }
+    (a, b, c)
+}
+
 /// Table-cart system (A, B, C) for period `dt` [s], COM height `z_c` [m], gravity `g` [m/s²].
 pub fn table_cart(
     dt: f64,
     z_c: f64,
     g: f64,
 ) -> (SMatrix<f64, 6, 6>, SMatrix<f64, 6, 2>, SMatrix<f64, 2, 6>) {
-    let mut a = SMatrix::<f64, 6, 6>::zeros();
-    let mut b = SMatrix::<f64, 6, 2>::zeros();
-    let mut c = SMatrix::<f64, 2, 6>::zeros();
-    for (i, j, s) in [
-        (0, 0, 1.0),
-        (0, 1, dt),
-        (0, 2, dt * dt / 2.0),
-        (1, 1, 1.0),
-        (1, 2, dt),
-        (2, 2, 1.0),
-    ] {
-        set_block(&mut a, i, j, s);
-    }
-    set_block(&mut b, 0, 0, dt * dt * dt / 6.0);
-    set_block(&mut b, 1, 0, dt * dt / 2.0);
-    set_block(&mut b, 2, 0, dt);
-    set_block(&mut c, 0, 0, 1.0);
-    set_block(&mut c, 0, 2, -z_c / g);
-    (a, b, c)
+    system(&TABLE_CART, dt, z_c, g, 1.0)
 }
 
 /// General system (A, B, C) for period `dt` [s], COM height `z_c` [m], gravity `g` [m/s²] and
@@ -65,52 +79,7 @@ pub fn general(
     SMatrix<f64, 10, 4>,
     SMatrix<f64, 2, 10>,
 ) {
-    let mut a = SMatrix::<f64, 10, 10>::zeros();
-    let mut b = SMatrix::<f64, 10, 4>::zeros();
-    let mut c = SMatrix::<f64, 2, 10>::zeros();
-    // Blocks: 0 r, 1 ṙ, 2 H, 3 r̈, 4 Ḣ.
-    for (i, j, s) in [
-        (0, 0, 1.0),
-        (0, 1, dt),
-        (0, 3, dt * dt / 2.0),
-        (1, 1, 1.0),
-        (1, 3, dt),
-        (2, 2, 1.0),
-        (2, 4, dt),
-        (3, 3, 1.0),
-        (4, 4, 1.0),
-    ] {
-        set_block(&mut a, i, j, s);
-    }
-    // Input blocks: 0 u (jerk), 1 w (Ḧ).
-    set_block(&mut b, 0, 0, dt * dt * dt / 6.0);
-    set_block(&mut b, 1, 0, dt * dt / 2.0);
-    set_block(&mut b, 2, 1, dt * dt / 2.0);
-    set_block(&mut b, 3, 0, dt);
-    set_block(&mut b, 4, 1, dt);
-    set_block(&mut c, 0, 0, 1.0);
-    set_block(&mut c, 0, 3, -z_c / g);
-    // S Ḣ / (M g): p_x −= Ḣ_y/(M g), p_y += Ḣ_x/(M g).
-    c[(0, 9)] = -1.0 / (mass * g);
-    c[(1, 8)] = 1.0 / (mass * g);
-    (a, b, c)
-}
-
-/// Names of the table-cart state components, in order.
-pub const TABLE_CART_STATE_NAMES: [&str; 6] = ["r_x", "r_y", "ṙ_x", "ṙ_y", "r̈_x", "r̈_y"];
-/// Names of the general state components, in order.
-pub const GENERAL_STATE_NAMES: [&str; 10] = [
-    "r_x", "r_y", "ṙ_x", "ṙ_y", "H_x", "H_y", "r̈_x", "r̈_y", "Ḣ_x", "Ḣ_y",
-];
-
-/// Names of the augmented state X̃ = [p; ΔX] for the given state names.
-pub fn augmented_state_names(names: &[&str]) -> Vec<String> {
-    let mut out = vec![
-        "p_x (ZMP error integral)".to_string(),
-        "p_y (ZMP error integral)".to_string(),
-    ];
-    out.extend(names.iter().map(|n| format!("Δ{n}")));
-    out
+    system(&GENERAL, dt, z_c, g, mass)
 }
 
 #[cfg(test)]

@@ -4,35 +4,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use super::generator::array;
-use crate::pattern::{ModelKind, PatternSample, Trajectory};
-
-/// Index of the 2-D state blocks (r, ṙ, r̈, H, Ḣ) per model; `None` when absent.
-struct Blocks {
-    com: usize,
-    com_vel: usize,
-    com_acc: usize,
-    ham: Option<usize>,
-    ham_rate: Option<usize>,
-}
-
-fn blocks(model: ModelKind) -> Blocks {
-    match model {
-        ModelKind::TableCart => Blocks {
-            com: 0,
-            com_vel: 1,
-            com_acc: 2,
-            ham: None,
-            ham_rate: None,
-        },
-        ModelKind::General => Blocks {
-            com: 0,
-            com_vel: 1,
-            com_acc: 3,
-            ham: Some(2),
-            ham_rate: Some(4),
-        },
-    }
-}
+use crate::pattern::{ModelKind, PatternSample, StateLayout, Trajectory};
 
 /// A generated walking pattern: N samples at period dt.
 #[pyclass(module = "gzmp._gzmp", name = "Trajectory", frozen)]
@@ -44,6 +16,10 @@ pub struct PyTrajectory {
 impl PyTrajectory {
     pub fn new(traj: Trajectory, model: ModelKind) -> Self {
         Self { traj, model }
+    }
+
+    fn layout(&self) -> &'static StateLayout {
+        self.traj.layout
     }
 
     fn block<'py>(&self, py: Python<'py>, block: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
@@ -73,27 +49,27 @@ impl PyTrajectory {
     /// COM position r, (N, 2) [m].
     #[getter]
     fn com<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, Some(blocks(self.model).com))
+        self.block(py, Some(self.layout().com))
     }
     /// COM velocity ṙ, (N, 2) [m/s].
     #[getter]
     fn com_vel<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, Some(blocks(self.model).com_vel))
+        self.block(py, Some(self.layout().com_vel))
     }
     /// COM acceleration r̈, (N, 2) [m/s²].
     #[getter]
     fn com_acc<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, Some(blocks(self.model).com_acc))
+        self.block(py, Some(self.layout().com_acc))
     }
     /// Horizontal angular momentum about the COM H, (N, 2) [kg·m²/s]; zeros for table-cart.
     #[getter]
     fn ham<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, blocks(self.model).ham)
+        self.block(py, self.layout().ham)
     }
     /// Its rate Ḣ, (N, 2) [kg·m²/s²]; zeros for table-cart.
     #[getter]
     fn ham_rate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, blocks(self.model).ham_rate)
+        self.block(py, self.layout().ham_rate)
     }
     /// Pattern ZMP p = C X + d, (N, 2) [m].
     #[getter]
@@ -147,18 +123,25 @@ impl PyTrajectory {
 #[pyclass(module = "gzmp._gzmp", name = "PatternSample", frozen)]
 pub struct PyPatternSample {
     sample: PatternSample,
-    model: ModelKind,
     dt: f64,
 }
 
 impl PyPatternSample {
-    pub fn new(sample: PatternSample, model: ModelKind, dt: f64) -> Self {
-        Self { sample, model, dt }
+    pub fn new(sample: PatternSample, dt: f64) -> Self {
+        Self { sample, dt }
+    }
+
+    fn layout(&self) -> &'static StateLayout {
+        self.sample.layout
     }
 
     fn block<'py>(&self, py: Python<'py>, block: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
         match block {
-            Some(b) => array(py, &self.sample.state[2 * b..2 * b + 2], &[2]),
+            Some(b) => array(
+                py,
+                &StateLayout::pair(b).map(|i| self.sample.state[i]),
+                &[2],
+            ),
             None => array(py, &[0.0; 2], &[2]),
         }
     }
@@ -184,27 +167,27 @@ impl PyPatternSample {
     /// COM position, (2,) [m].
     #[getter]
     fn com<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, Some(blocks(self.model).com))
+        self.block(py, Some(self.layout().com))
     }
     /// COM velocity, (2,) [m/s].
     #[getter]
     fn com_vel<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, Some(blocks(self.model).com_vel))
+        self.block(py, Some(self.layout().com_vel))
     }
     /// COM acceleration, (2,) [m/s²].
     #[getter]
     fn com_acc<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, Some(blocks(self.model).com_acc))
+        self.block(py, Some(self.layout().com_acc))
     }
     /// Horizontal angular momentum H, (2,) [kg·m²/s]; zeros for table-cart.
     #[getter]
     fn ham<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, blocks(self.model).ham)
+        self.block(py, self.layout().ham)
     }
     /// Ḣ, (2,) [kg·m²/s²]; zeros for table-cart.
     #[getter]
     fn ham_rate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.block(py, blocks(self.model).ham_rate)
+        self.block(py, self.layout().ham_rate)
     }
     /// Pattern ZMP C X(k) + d(k), (2,) [m].
     #[getter]
