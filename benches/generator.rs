@@ -3,12 +3,16 @@
 //! * `step/general/N_L=400`: one online tick of the general generator (target ≤ 1 µs).
 //! * `step/table_cart/N_L=320`: one tick of Kajita's classic setting.
 //! * `gains/general/N_L=400`: Riccati + preview-gain recursion (target ≤ 100 µs).
-//! * `run/general/11s`: the batch run over an 11 s walk at 5 ms (2,200 samples).
+//! * `run/general/11s`: the batch run over an 11 s walk at 5 ms (2,200 samples), N_L = 400
+//!   (target ≤ 60 µs); `run/general/11s/N_L=…` the same for N_L = 100, 400, 1600 and ∞
+//!   (flat in N_L: the preview sums are a backward recursion); `run/table_cart/11s`.
+//! * `run/general/10min`: a 10-minute walk (120,000 samples at 5 ms; target ≤ 5 ms).
+//! * `preview_sums/general/11s`: the recursion alone (no state update).
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gzmp::pattern::{run, GeneratorConfig, ModelKind, OnlineState, PreviewGains};
+use gzmp::pattern::{preview_sums, run, GeneratorConfig, ModelKind, OnlineState, PreviewGains};
 
 /// A square-wave ZMP reference like a walk: 0.1 m side to side, 0.15 m per second forward.
 fn walk_reference(n: usize, dt: f64) -> Vec<[f64; 2]> {
@@ -24,7 +28,7 @@ fn walk_reference(n: usize, dt: f64) -> Vec<[f64; 2]> {
 
 fn bench_step(c: &mut Criterion, model: ModelKind, n_l: usize, name: &str) {
     let mut config = GeneratorConfig::paper(model);
-    config.preview_steps = n_l;
+    config.preview_steps = Some(n_l);
     let gains = PreviewGains::compute(&config).expect("paper gains");
     let reference = walk_reference(1 << 16, config.dt);
     let mut online = OnlineState::new(&gains);
@@ -57,11 +61,39 @@ fn gains(c: &mut Criterion) {
 }
 
 fn batch(c: &mut Criterion) {
-    let config = GeneratorConfig::paper(ModelKind::General);
-    let gains = PreviewGains::compute(&config).expect("gains");
-    let reference = walk_reference(2200, config.dt);
+    let gains_for = |model: ModelKind, n_l: Option<usize>| {
+        let mut config = GeneratorConfig::paper(model);
+        config.preview_steps = n_l;
+        PreviewGains::compute(&config).expect("gains")
+    };
+    let dt = GeneratorConfig::paper(ModelKind::General).dt;
+    let reference = walk_reference(2200, dt);
+    let gains = gains_for(ModelKind::General, Some(400));
     c.bench_function("run/general/11s", |b| {
         b.iter(|| black_box(run(&gains, black_box(&reference), None).expect("run")))
+    });
+    c.bench_function("preview_sums/general/11s", |b| {
+        b.iter(|| black_box(preview_sums(&gains, black_box(&reference), None).expect("sums")))
+    });
+    for (n_l, name) in [
+        (Some(100), "run/general/11s/N_L=100"),
+        (Some(400), "run/general/11s/N_L=400"),
+        (Some(1600), "run/general/11s/N_L=1600"),
+        (None, "run/general/11s/N_L=inf"),
+    ] {
+        let gains = gains_for(ModelKind::General, n_l);
+        c.bench_function(name, |b| {
+            b.iter(|| black_box(run(&gains, black_box(&reference), None).expect("run")))
+        });
+    }
+    let gains = gains_for(ModelKind::TableCart, Some(400));
+    c.bench_function("run/table_cart/11s", |b| {
+        b.iter(|| black_box(run(&gains, black_box(&reference), None).expect("run")))
+    });
+    let long = walk_reference(120_000, dt);
+    let gains = gains_for(ModelKind::General, Some(400));
+    c.bench_function("run/general/10min", |b| {
+        b.iter(|| black_box(run(&gains, black_box(&long), None).expect("run")))
     });
 }
 

@@ -3,6 +3,21 @@
 //!
 //! With Λ = (R + B̃ᵀP̃B̃)⁻¹, Ãc = Ã − B̃K̃ and E = [I; 0] picking the output block of X̃:
 //! `G(1) = −K_e`, `X(1) = −Ãcᵀ P̃ E`, and for i ≥ 2 `G(i) = Λ B̃ᵀ X(i−1)`, `X(i) = Ãcᵀ X(i−1)`.
+//!
+//! Unrolled, the gains are a geometric sequence of the transposed closed loop M = Ãcᵀ:
+//! `G(j) = L M^{j−2} X(1)` for j ≥ 2, with L = Λ B̃ᵀ. So the preview sum over a window of
+//! N_L samples, `f(k) = Σ_{j=1..N_L} G(j) p(k+j)`, is `G(1) p(k+1) + L h(k)` with
+//! `h(k) = Σ_{j=2..N_L} M^{j−2} X(1) p(k+j)`, which obeys the backward recursion
+//!
+//! ```text
+//! h(k) = M h(k+1) + X(1) p(k+2) − M^{N_L−1} X(1) p(k+N_L+1)
+//! ```
+//!
+//! (the sample entering the window and the one leaving it), and when p is constant from
+//! k+2 on, `h(k) = H p` with `H = Σ_{i=0..N_L−2} M^i X(1)`. For N_L → ∞ the leaving term
+//! vanishes and `H = (I − M)⁻¹ X(1)`. [`GeometricPreview`] holds these matrices; the
+//! recursion itself runs in `pattern::recursion`. Both are exact: the recursion is the sum
+//! rearranged, and it is stable because ρ(M) = ρ(Ãc) < 1.
 
 use nalgebra::SMatrix;
 
@@ -15,19 +30,202 @@ pub fn preview_gains<const N: usize, const M: usize, const NY: usize>(
     solution: &DareSolution<N, M>,
     n: usize,
 ) -> Vec<SMatrix<f64, M, NY>> {
+    gains_and_next(b, solution, n).0
+}
+
+/// G(1..=n) and X(n) = M^{n−1} X(1), the vector of G(n+1) = L X(n).
+fn gains_and_next<const N: usize, const M: usize, const NY: usize>(
+    b: &SMatrix<f64, N, M>,
+    solution: &DareSolution<N, M>,
+    n: usize,
+) -> (Vec<SMatrix<f64, M, NY>>, SMatrix<f64, N, NY>) {
     let mut gains = Vec::with_capacity(n);
+    let g = GeometricPreview::<N, M, NY>::start(b, solution);
     if n == 0 {
-        return gains;
+        return (gains, g.x1);
     }
-    let k_e: SMatrix<f64, M, NY> = solution.k.fixed_columns::<NY>(0).into_owned();
-    gains.push(-k_e);
-    let acl_t = solution.closed_loop.transpose();
-    let lambda_bt = solution.gain_inverse * b.transpose();
-    let p_e: SMatrix<f64, N, NY> = solution.p.fixed_columns::<NY>(0).into_owned();
-    let mut x = -(acl_t * p_e);
+    gains.push(g.g1);
+    let mut x = g.x1;
     for _ in 1..n {
-        gains.push(lambda_bt * x);
-        x = acl_t * x;
+        gains.push(g.l * x);
+        x = g.m * x;
     }
-    gains
+    (gains, x)
+}
+
+/// G(1..=n) of an infinite preview for a direct sum over n samples: G(n) also carries the
+/// rest of the sequence, Σ_{j>n} G(j) = L (I − M)⁻¹ X(n), so that the n-sample sum of a
+/// reference held from k+n on equals the infinite one. `None` if I − M is singular.
+pub fn infinite_preview_gains<const N: usize, const M: usize, const NY: usize>(
+    b: &SMatrix<f64, N, M>,
+    solution: &DareSolution<N, M>,
+    n: usize,
+) -> Option<Vec<SMatrix<f64, M, NY>>> {
+    let (mut gains, x) = gains_and_next::<N, M, NY>(b, solution, n.max(1));
+    let g = GeometricPreview::<N, M, NY>::start(b, solution);
+    let tail = g.l * ((SMatrix::<f64, N, N>::identity() - g.m).try_inverse()? * x);
+    if let Some(last) = gains.last_mut() {
+        *last += tail;
+    }
+    Some(gains)
+}
+
+/// Relative weight below which the rest of an infinite preview is round-off: 2⁻⁵⁶.
+pub const DECAY_TOLERANCE: f64 = 1.0 / (1u64 << 56) as f64;
+
+/// The number of gains n (≤ `max_n`) after which the rest of the infinite sequence weighs
+/// less than [`DECAY_TOLERANCE`] of the whole: Σ_{j>n} |G(j)| ≤ ‖L‖ ‖X(n)‖ / (1 − ρ) (the
+/// asymptotic geometric bound, ρ = ρ(Ãc)) against Σ_{j≤n} |G(j)|, in max norms. Returns
+/// `max_n` when the sequence decays too slowly to get there.
+pub fn decay_horizon<const N: usize, const M: usize, const NY: usize>(
+    b: &SMatrix<f64, N, M>,
+    solution: &DareSolution<N, M>,
+    max_n: usize,
+) -> usize {
+    let g = GeometricPreview::<N, M, NY>::start(b, solution);
+    let rate = (1.0 - solution.spectral_radius).max(f64::MIN_POSITIVE);
+    let l_norm = g.l.abs().column_sum().amax(); // ‖L‖∞-style bound: |L x| ≤ this · max|x|
+    let mut total = g.g1.amax();
+    let mut x = g.x1;
+    for n in 1..max_n {
+        if l_norm * x.amax() / rate <= DECAY_TOLERANCE * total {
+            return n;
+        }
+        total += (g.l * x).amax();
+        x = g.m * x;
+    }
+    max_n
+}
+
+/// The preview gains in geometric form, `G(1)` and `G(j) = L M^{j−2} X(1)` (j ≥ 2), plus the
+/// leaving and hold terms of the window recursion (module documentation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometricPreview<const N: usize, const M: usize, const NY: usize> {
+    /// G(1) = −K_e, (M, NY).
+    pub g1: SMatrix<f64, M, NY>,
+    /// L = Λ B̃ᵀ, (M, N).
+    pub l: SMatrix<f64, M, N>,
+    /// M = Ãcᵀ, (N, N).
+    pub m: SMatrix<f64, N, N>,
+    /// X(1) = −Ãcᵀ P̃ E, (N, NY).
+    pub x1: SMatrix<f64, N, NY>,
+    /// M^{N_L−1} X(1), the weight of the sample leaving the window; zero for N_L = ∞.
+    pub leaving: SMatrix<f64, N, NY>,
+    /// H = Σ_{i=0..N_L−2} M^i X(1) ((I − M)⁻¹ X(1) for N_L = ∞): h(k) = H p for a
+    /// reference constant from k+2 on.
+    pub hold: SMatrix<f64, N, NY>,
+}
+
+impl<const N: usize, const M: usize, const NY: usize> GeometricPreview<N, M, NY> {
+    /// G(1), L, M and X(1) from the Riccati solution; leaving and hold left at zero.
+    fn start(b: &SMatrix<f64, N, M>, solution: &DareSolution<N, M>) -> Self {
+        let g1: SMatrix<f64, M, NY> = -solution.k.fixed_columns::<NY>(0).into_owned();
+        let m = solution.closed_loop.transpose();
+        let l = solution.gain_inverse * b.transpose();
+        let p_e: SMatrix<f64, N, NY> = solution.p.fixed_columns::<NY>(0).into_owned();
+        let x1 = -(m * p_e);
+        Self {
+            g1,
+            l,
+            m,
+            x1,
+            leaving: SMatrix::zeros(),
+            hold: SMatrix::zeros(),
+        }
+    }
+
+    /// The geometric form for a window of `n_l` samples (`None`: infinite preview).
+    ///
+    /// A finite window accumulates H and M^{N_L−1} X(1) by the same recursion as
+    /// [`preview_gains`] (N_L − 1 products by M); the infinite one solves (I − M) H = X(1),
+    /// which is regular because ρ(M) < 1. `None` is returned if that solve fails.
+    pub fn new(
+        b: &SMatrix<f64, N, M>,
+        solution: &DareSolution<N, M>,
+        n_l: Option<usize>,
+    ) -> Option<Self> {
+        let mut g = Self::start(b, solution);
+        match n_l {
+            Some(n_l) => {
+                let mut x = g.x1;
+                for _ in 1..n_l {
+                    g.hold += x;
+                    x = g.m * x;
+                }
+                g.leaving = x;
+            }
+            None => {
+                g.hold = (SMatrix::<f64, N, N>::identity() - g.m).try_inverse()? * g.x1;
+            }
+        }
+        Some(g)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lqr::{augment, solve_dare, DareOptions};
+    use nalgebra::{Matrix1, Matrix3, RowVector3, Vector3};
+
+    /// Kajita's cart, one axis, augmented: (Ã, B̃) of size 4.
+    fn solved() -> (SMatrix<f64, 4, 1>, DareSolution<4, 1>) {
+        let (dt, t2) = (0.01, 0.3 / 9.81);
+        let a = Matrix3::new(1.0, dt, dt * dt / 2.0, 0.0, 1.0, dt, 0.0, 0.0, 1.0);
+        let b = Vector3::new(dt * dt * dt / 6.0, dt * dt / 2.0, dt);
+        let c = RowVector3::new(1.0, 0.0, -t2);
+        let (aa, bb) = augment::<3, 1, 1, 4>(&a, &b, &c);
+        let mut q = SMatrix::<f64, 4, 4>::zeros();
+        q[(0, 0)] = 1.0;
+        let sol = solve_dare(&aa, &bb, &q, &Matrix1::new(1e-6), &DareOptions::default()).unwrap();
+        (bb, sol)
+    }
+
+    #[test]
+    fn geometric_form_reproduces_the_gains_and_sums() {
+        let (b, sol) = solved();
+        let n_l = 60;
+        let gains = preview_gains::<4, 1, 1>(&b, &sol, n_l);
+        let g = GeometricPreview::<4, 1, 1>::new(&b, &sol, Some(n_l)).unwrap();
+        assert_eq!(gains[0], g.g1);
+        assert_eq!(gains[0], -sol.k.fixed_columns::<1>(0).into_owned());
+        let mut power = SMatrix::<f64, 4, 4>::identity();
+        let mut hold = SMatrix::<f64, 4, 1>::zeros();
+        for (j, gain) in gains.iter().enumerate().skip(1) {
+            // G(j+1) = L M^{j−1} X(1)
+            let direct = g.l * power * g.x1;
+            assert!(
+                (direct - gain).amax() <= 1e-12 * gain.amax().max(1e-300),
+                "G({})",
+                j + 1
+            );
+            hold += power * g.x1;
+            power *= g.m;
+        }
+        assert!((hold - g.hold).amax() <= 1e-12 * hold.amax());
+        assert!((power * g.x1 - g.leaving).amax() <= 1e-12 * g.x1.amax());
+        // Infinite: (I − M) H = X(1), and H is the limit of the finite sums.
+        let inf = GeometricPreview::<4, 1, 1>::new(&b, &sol, None).unwrap();
+        // The infinite gains' tail, folded into G(n): their sum is the infinite sum.
+        let n = decay_horizon::<4, 1, 1>(&b, &sol, 100_000);
+        assert!(n > 100 && n < 5_000, "horizon {n}");
+        let folded = infinite_preview_gains::<4, 1, 1>(&b, &sol, n).unwrap();
+        let total: SMatrix<f64, 1, 1> = folded.iter().sum();
+        let exact = inf.g1 + inf.l * inf.hold;
+        assert!(
+            (total - exact).amax() <= 1e-12 * exact.amax(),
+            "{total} vs {exact}"
+        );
+        assert_eq!(inf.leaving, SMatrix::<f64, 4, 1>::zeros());
+        let long = GeometricPreview::<4, 1, 1>::new(&b, &sol, Some(20_000)).unwrap();
+        assert!((inf.hold - long.hold).amax() <= 1e-12 * inf.hold.amax());
+    }
+
+    #[test]
+    fn one_sample_window_has_no_hold() {
+        let (b, sol) = solved();
+        let g = GeometricPreview::<4, 1, 1>::new(&b, &sol, Some(1)).unwrap();
+        assert_eq!(g.hold, SMatrix::<f64, 4, 1>::zeros());
+        assert_eq!(g.leaving, g.x1);
+    }
 }

@@ -1,85 +1,30 @@
-//! Gains of the preview servo for one configuration: the Riccati solution P̃, K_e, K_x and the
-//! preview gains G(1..N_L). Computed once per configuration and shared through a small
-//! process-wide cache, so rebuilding a generator with the same settings costs a lookup.
+//! Gains of the preview servo for one configuration: the Riccati solution P̃, K_e, K_x, the
+//! preview gains G(1..N_L) of the direct kernel and their geometric form for the batch
+//! recursion. Computed once per configuration and shared through a small process-wide cache,
+//! so rebuilding a generator with the same settings costs a lookup.
 
 use std::sync::{Arc, Mutex};
 
 use nalgebra::SMatrix;
 
-use super::config::{GeneratorConfig, ModelKind};
+use super::config::{GeneratorConfig, ModelKind, MAX_PREVIEW_STEPS};
+use super::layout::StateLayout;
 use super::models;
+use super::recursion::{self, WindowSums};
+use super::servo::{self, FastRun, Servo};
 use crate::error::{Error, Result};
-use crate::lqr::{augment, preview_gains, relative_residual, solve_dare, DareOptions};
-
-/// A small matrix in compressed-row form: the structured pattern matrices are mostly zeros,
-/// and the tick skips them.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SparseMatrix {
-    /// Row r has entries `row_start[r]..row_start[r + 1]`.
-    row_start: Vec<usize>,
-    /// Column of each entry.
-    cols: Vec<usize>,
-    /// Value of each entry.
-    vals: Vec<f64>,
-}
-
-impl SparseMatrix {
-    /// From a row-major dense buffer with `cols` columns; exact zeros are dropped.
-    pub fn from_dense(dense: &[f64], cols: usize) -> Self {
-        let mut m = Self {
-            row_start: vec![0],
-            ..Self::default()
-        };
-        for row in dense.chunks_exact(cols.max(1)) {
-            for (j, &v) in row.iter().enumerate() {
-                if v != 0.0 {
-                    m.cols.push(j);
-                    m.vals.push(v);
-                }
-            }
-            m.row_start.push(m.cols.len());
-        }
-        m
-    }
-
-    /// Number of stored (non-zero) entries.
-    pub fn nnz(&self) -> usize {
-        self.vals.len()
-    }
-
-    /// `out += M x`.
-    #[inline]
-    pub fn mul_add(&self, x: &[f64], out: &mut [f64]) {
-        for (r, o) in out.iter_mut().enumerate().take(self.row_start.len() - 1) {
-            let mut sum = *o;
-            for k in self.row_start[r]..self.row_start[r + 1] {
-                sum += self.vals[k] * x[self.cols[k]];
-            }
-            *o = sum;
-        }
-    }
-}
-
-/// A, B, C, K_e, K_x as [`SparseMatrix`].
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SparseSystem {
-    /// A, (nx, nx).
-    pub a: SparseMatrix,
-    /// B, (nx, nu).
-    pub b: SparseMatrix,
-    /// C, (2, nx).
-    pub c: SparseMatrix,
-    /// K_e, (nu, 2).
-    pub k_e: SparseMatrix,
-    /// K_x, (nu, nx).
-    pub k_x: SparseMatrix,
-}
+use crate::lqr::{
+    augment, decay_horizon, infinite_preview_gains, preview_gains, relative_residual, solve_dare,
+    DareError, DareOptions, DareSolution, Defect, GeometricPreview,
+};
 
 /// Gains and system matrices of a configured generator. Matrices are row-major.
 #[derive(Debug, Clone)]
 pub struct PreviewGains {
     /// The configuration these gains were computed for.
     pub config: GeneratorConfig,
+    /// Where r, ṙ, r̈, H, Ḣ sit in the state.
+    pub layout: &'static StateLayout,
     /// State dimension nx.
     pub nx: usize,
     /// Input dimension nu.
@@ -96,15 +41,23 @@ pub struct PreviewGains {
     pub k_e: Vec<f64>,
     /// State gain K_x, (nu, nx).
     pub k_x: Vec<f64>,
-    /// Preview gains G(1..=N_L), (N_L, nu, 2); G(1) = −K_e.
+    /// Preview gains of the direct kernel G(1..=n), (n, nu, 2); G(1) = −K_e. n = N_L for a
+    /// finite preview. For an infinite one n is the [`decay_horizon`] (the rest of the
+    /// sequence below 2⁻⁵⁶ of the whole) and G(n) carries Σ_{j>n} G(j), so that a reference
+    /// held from k+n on is previewed exactly.
     pub preview: Vec<f64>,
-    /// The same gains laid out for the preview kernel, (nu, 2, N_L): row (a, o) is
-    /// [G(1)[a,o], G(2)[a,o], …, G(N_L)[a,o]].
+    /// The same gains laid out for the preview kernel, (nu, 2, n): row (a, o) is
+    /// [G(1)[a,o], G(2)[a,o], …, G(n)[a,o]].
     pub preview_rows: Vec<f64>,
     /// Whether row (a, o) of `preview_rows` has a non-zero entry, (nu, 2).
     pub preview_active: Vec<bool>,
-    /// Sparse forms of A, B, C, K_e and K_x for the tick.
-    pub sparse: SparseSystem,
+    /// The geometric form of the gains: the batch `run`'s preview sums in O(N).
+    pub window_sums: Arc<dyn WindowSums>,
+    /// The state update in fixed sizes per block (shared by `step` and `run`).
+    pub servo: Arc<dyn Servo>,
+    /// The whole batch run in AVX2 lanes when the problem splits per axis (x86-64); `run`
+    /// uses it when the CPU has AVX2 and FMA.
+    pub fast_run: Option<Arc<dyn FastRun>>,
     /// Relative residual of the Riccati equation.
     pub residual: f64,
     /// Riccati iterations (doubling plus Newton steps).
@@ -114,9 +67,15 @@ pub struct PreviewGains {
 }
 
 impl PreviewGains {
-    /// Preview horizon N_L.
-    pub fn preview_steps(&self) -> usize {
+    /// Preview horizon N_L; `None` for an infinite preview.
+    pub fn preview_steps(&self) -> Option<usize> {
         self.config.preview_steps
+    }
+
+    /// Samples the direct kernel of `step` reads: N_L, or the decay horizon of an infinite
+    /// preview (see [`PreviewGains::preview`]).
+    pub fn kernel_steps(&self) -> usize {
+        self.preview.len() / (2 * self.nu)
     }
 
     /// Computes the gains for `config` (validated here), without the cache.
@@ -126,21 +85,11 @@ impl PreviewGains {
         match config.model {
             ModelKind::TableCart => {
                 let (a, b, c) = models::table_cart(dt, z, g);
-                compute_for::<6, 2, 8, 4, 1>(
-                    config,
-                    (&a, &b, &c),
-                    &models::TABLE_CART_STATE_NAMES,
-                    &TABLE_CART_SPLIT,
-                )
+                compute_for::<6, 2, 8, 4, 1, 3>(config, (&a, &b, &c))
             }
             ModelKind::General => {
                 let (a, b, c) = models::general(dt, z, g, config.mass);
-                compute_for::<10, 4, 12, 6, 2>(
-                    config,
-                    (&a, &b, &c),
-                    &models::GENERAL_STATE_NAMES,
-                    &GENERAL_SPLIT,
-                )
+                compute_for::<10, 4, 12, 6, 2, 5>(config, (&a, &b, &c))
             }
         }
     }
@@ -178,35 +127,94 @@ fn row_major<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<f64>
 }
 
 /// The solved servo in full (augmented) coordinates.
-struct Solved<const NA: usize, const NU: usize> {
+struct Solved<const NA: usize, const NU: usize, const NG: usize, const MG: usize> {
+    /// The two halves' geometric previews when the problem split.
+    halves: Option<[GeometricPreview<NG, MG, 1>; 2]>,
     p: SMatrix<f64, NA, NA>,
     k: SMatrix<f64, NU, NA>,
+    /// Direct-kernel gains G(1..=n), (NU, 2) each.
     preview: Vec<SMatrix<f64, NU, 2>>,
+    window_sums: Arc<dyn WindowSums>,
     residual: f64,
     iterations: usize,
     spectral_radius: f64,
 }
 
+/// Direct-kernel gains of one (sub)problem for `horizon` (N_L, or infinite with `n` gains).
+fn kernel_gains<const N: usize, const M: usize, const NY: usize>(
+    b: &SMatrix<f64, N, M>,
+    sol: &DareSolution<N, M>,
+    horizon: Option<usize>,
+    n: usize,
+) -> std::result::Result<Vec<SMatrix<f64, M, NY>>, DareError> {
+    match horizon {
+        Some(n_l) => Ok(preview_gains::<N, M, NY>(b, sol, n_l)),
+        None => infinite_preview_gains::<N, M, NY>(b, sol, n).ok_or_else(singular_loop),
+    }
+}
+
+/// The geometric form of one (sub)problem's gains for `horizon`.
+fn geometric<const N: usize, const M: usize, const NY: usize>(
+    b: &SMatrix<f64, N, M>,
+    sol: &DareSolution<N, M>,
+    horizon: Option<usize>,
+) -> std::result::Result<GeometricPreview<N, M, NY>, DareError> {
+    GeometricPreview::new(b, sol, horizon).ok_or_else(singular_loop)
+}
+
+fn singular_loop() -> DareError {
+    DareError::NoStabilizingSolution("I − Ãc is singular: the closed loop has a unit pole".into())
+}
+
+/// The direct kernel's length for an infinite preview: the longest decay horizon of the
+/// (sub)problems, refused when it would exceed [`MAX_PREVIEW_STEPS`].
+fn infinite_kernel_steps(horizons: impl IntoIterator<Item = usize>, rho: f64) -> Result<usize> {
+    let n = horizons.into_iter().max().unwrap_or(1);
+    if n >= MAX_PREVIEW_STEPS {
+        return Err(crate::invalid!(
+            "preview_steps = None (infinite preview): the preview gains decay too slowly \
+             (closed-loop spectral radius {rho:.9}) for the online step to sum them within \
+             {MAX_PREVIEW_STEPS} samples; give a finite preview_steps"
+        ));
+    }
+    Ok(n)
+}
+
 /// Index sets that split the augmented problem into two independent halves: the states and
-/// inputs that drive p_x, and those that drive p_y (augmented state index 0 resp. 1 first).
+/// inputs that drive p_x, and those that drive p_y (augmented state index 0 resp. 1 first),
+/// read from the model's [`StateLayout`].
 struct AxisSplit<const NG: usize, const MG: usize> {
     states: [[usize; NG]; 2],
     inputs: [[usize; MG]; 2],
 }
 
-/// Table-cart: X̃ = [p_x, p_y, Δr_x, Δr_y, Δṙ_x, Δṙ_y, Δr̈_x, Δr̈_y], U = [u_x, u_y].
-const TABLE_CART_SPLIT: AxisSplit<4, 1> = AxisSplit {
-    states: [[0, 2, 4, 6], [1, 3, 5, 7]],
-    inputs: [[0], [1]],
-};
-/// General: p_x couples to Ḣ_y and p_y to Ḣ_x (through S), so H_y, Ḣ_y and w_y go with x.
-/// X̃ = [p_x, p_y, Δr, Δṙ, ΔH, Δr̈, ΔḢ] (each (x, y)), U = [u_x, u_y, w_x, w_y].
-const GENERAL_SPLIT: AxisSplit<6, 2> = AxisSplit {
-    states: [[0, 2, 4, 7, 8, 11], [1, 3, 5, 6, 9, 10]],
-    inputs: [[0, 3], [1, 2]],
-};
-
 impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
+    /// The split of `layout`: per axis p, then one state per block (H and Ḣ crossed through
+    /// S, so p_x takes H_y and Ḣ_y), and the jerk of the axis with Ḧ of the other one.
+    fn of(layout: &StateLayout) -> Self {
+        let axis = |g: usize| {
+            let mut states = [0; NG];
+            let mut it =
+                std::iter::once(g).chain(layout.axis_states(g).map(StateLayout::augmented));
+            for s in &mut states {
+                *s = it.next().expect("NG = 1 + blocks");
+            }
+            assert!(it.next().is_none(), "NG = 1 + blocks");
+            let mut inputs = [0; MG];
+            let mut it = layout.axis_inputs(g);
+            for u in &mut inputs {
+                *u = it.next().expect("MG = inputs per axis");
+            }
+            assert!(it.next().is_none(), "MG = inputs per axis");
+            (states, inputs)
+        };
+        let ((sx, ux), (sy, uy)) = (axis(0), axis(1));
+        Self {
+            states: [sx, sy],
+            inputs: [ux, uy],
+        }
+    }
+
     /// True when no entry of A, B, Q or R couples the two halves (exactly zero).
     fn decouples<const NA: usize, const NU: usize>(
         &self,
@@ -238,17 +246,11 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
     /// Solves the two halves independently and assembles the full solution.
     fn solve<const NA: usize, const NU: usize>(
         &self,
-        a: &SMatrix<f64, NA, NA>,
-        b: &SMatrix<f64, NA, NU>,
-        q: &SMatrix<f64, NA, NA>,
-        r: &SMatrix<f64, NU, NU>,
+        (a, b, q, r): Problem<'_, NA, NU>,
         options: &DareOptions,
-        n_l: usize,
-    ) -> Result<Solved<NA, NU>> {
-        let mut p = SMatrix::<f64, NA, NA>::zeros();
-        let mut k = SMatrix::<f64, NU, NA>::zeros();
-        let mut preview = vec![SMatrix::<f64, NU, 2>::zeros(); n_l];
-        let (mut iterations, mut spectral_radius) = (0, 0.0_f64);
+        horizon: Option<usize>,
+    ) -> std::result::Result<Solved<NA, NU, NG, MG>, Failure> {
+        let mut halves = Vec::with_capacity(2);
         for g in 0..2 {
             let (s, u) = (&self.states[g], &self.inputs[g]);
             let ag = SMatrix::<f64, NG, NG>::from_fn(|i, j| a[(s[i], s[j])]);
@@ -259,7 +261,30 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
                 state_names: s.iter().map(|&i| options.state_names[i].clone()).collect(),
                 ..options.clone()
             };
-            let sol = solve_dare(&ag, &bg, &qg, &rg, &names)?;
+            let sol = solve_dare(&ag, &bg, &qg, &rg, &names)
+                .map_err(|e| e.remap(s, &options.state_names))?;
+            halves.push((bg, sol));
+        }
+        let spectral_radius = halves
+            .iter()
+            .map(|h| h.1.spectral_radius)
+            .fold(0.0, f64::max);
+        let n_kernel = match horizon {
+            Some(n_l) => n_l,
+            None => infinite_kernel_steps(
+                halves
+                    .iter()
+                    .map(|(bg, sol)| decay_horizon::<NG, MG, 1>(bg, sol, MAX_PREVIEW_STEPS)),
+                spectral_radius,
+            )?,
+        };
+        let mut p = SMatrix::<f64, NA, NA>::zeros();
+        let mut k = SMatrix::<f64, NU, NA>::zeros();
+        let mut preview = vec![SMatrix::<f64, NU, 2>::zeros(); n_kernel];
+        let mut blocks = Vec::with_capacity(2);
+        let mut iterations = 0;
+        for (g, (bg, sol)) in halves.iter().enumerate() {
+            let (s, u) = (&self.states[g], &self.inputs[g]);
             for i in 0..NG {
                 for j in 0..NG {
                     p[(s[i], s[j])] = sol.p[(i, j)];
@@ -270,22 +295,29 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
                     k[(u[i], s[j])] = sol.k[(i, j)];
                 }
             }
-            for (full, half) in preview
-                .iter_mut()
-                .zip(preview_gains::<NG, MG, 1>(&bg, &sol, n_l))
-            {
+            let half = kernel_gains::<NG, MG, 1>(bg, sol, horizon, n_kernel)?;
+            for (full, half) in preview.iter_mut().zip(half) {
                 for i in 0..MG {
                     full[(u[i], g)] = half[(i, 0)];
                 }
             }
+            blocks.push(recursion::Block {
+                geo: geometric::<NG, MG, 1>(bg, sol, horizon)?,
+                inputs: *u,
+                channels: [g],
+            });
             iterations = iterations.max(sol.iterations);
-            spectral_radius = spectral_radius.max(sol.spectral_radius);
         }
         let residual = relative_residual(a, b, q, r, &p);
+        let blocks: [recursion::Block<NG, MG, 1>; 2] = blocks
+            .try_into()
+            .map_err(|_| Error::Internal("two axis halves".into()))?;
         Ok(Solved {
+            halves: Some([blocks[0].geo.clone(), blocks[1].geo.clone()]),
             p,
             k,
             preview,
+            window_sums: Arc::new(recursion::Blocks { blocks, horizon }),
             residual,
             iterations,
             spectral_radius,
@@ -293,21 +325,43 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
     }
 }
 
+/// (Ã, B̃, Q, R) of the augmented problem.
+type Problem<'a, const NA: usize, const NU: usize> = (
+    &'a SMatrix<f64, NA, NA>,
+    &'a SMatrix<f64, NA, NU>,
+    &'a SMatrix<f64, NA, NA>,
+    &'a SMatrix<f64, NU, NU>,
+);
+
 /// Solves the full augmented problem without exploiting any structure.
-fn solve_full<const NA: usize, const NU: usize>(
-    a: &SMatrix<f64, NA, NA>,
-    b: &SMatrix<f64, NA, NU>,
-    q: &SMatrix<f64, NA, NA>,
-    r: &SMatrix<f64, NU, NU>,
+fn solve_full<const NA: usize, const NU: usize, const NG: usize, const MG: usize>(
+    (a, b, q, r): Problem<'_, NA, NU>,
     options: &DareOptions,
-    n_l: usize,
-) -> Result<Solved<NA, NU>> {
+    horizon: Option<usize>,
+) -> std::result::Result<Solved<NA, NU, NG, MG>, Failure> {
     let sol = solve_dare(a, b, q, r, options)?;
-    let preview = preview_gains::<NA, NU, 2>(b, &sol, n_l);
+    let n_kernel = match horizon {
+        Some(n_l) => n_l,
+        None => infinite_kernel_steps(
+            [decay_horizon::<NA, NU, 2>(b, &sol, MAX_PREVIEW_STEPS)],
+            sol.spectral_radius,
+        )?,
+    };
+    let preview = kernel_gains::<NA, NU, 2>(b, &sol, horizon, n_kernel)?;
+    let block = recursion::Block {
+        geo: geometric::<NA, NU, 2>(b, &sol, horizon)?,
+        inputs: std::array::from_fn(|i| i),
+        channels: [0, 1],
+    };
     Ok(Solved {
+        halves: None,
         p: sol.p,
         k: sol.k,
         preview,
+        window_sums: Arc::new(recursion::Blocks {
+            blocks: [block],
+            horizon,
+        }),
         residual: sol.residual,
         iterations: sol.iterations,
         spectral_radius: sol.spectral_radius,
@@ -320,6 +374,7 @@ fn compute_for<
     const NA: usize,
     const NG: usize,
     const MG: usize,
+    const NS: usize,
 >(
     config: &GeneratorConfig,
     (a, b, c): (
@@ -327,9 +382,8 @@ fn compute_for<
         &SMatrix<f64, NX, NU>,
         &SMatrix<f64, 2, NX>,
     ),
-    state_names: &[&str],
-    split: &AxisSplit<NG, MG>,
 ) -> Result<PreviewGains> {
+    let layout = config.model.layout();
     let (a_aug, b_aug) = augment::<NX, NU, 2, NA>(a, b, c);
     let mut q = SMatrix::<f64, NA, NA>::zeros();
     for i in 0..2 {
@@ -345,14 +399,17 @@ fn compute_for<
     }
     let r = SMatrix::<f64, NU, NU>::from_row_slice(&config.r);
     let options = DareOptions {
-        state_names: models::augmented_state_names(state_names),
+        state_names: layout.augmented_state_names(),
         ..DareOptions::default()
     };
-    let n_l = config.preview_steps;
-    let solved = if split.decouples(&a_aug, &b_aug, &q, &r) {
-        split.solve(&a_aug, &b_aug, &q, &r, &options, n_l)
+    let horizon = config.preview_steps;
+    let split = AxisSplit::<NG, MG>::of(layout);
+    let problem = (&a_aug, &b_aug, &q, &r);
+    let splits = split.decouples(&a_aug, &b_aug, &q, &r);
+    let solved = if splits {
+        split.solve(problem, &options, horizon)
     } else {
-        solve_full(&a_aug, &b_aug, &q, &r, &options, n_l)
+        solve_full(problem, &options, horizon)
     }
     .map_err(|e| explain(e, config))?;
     if solved.residual.is_nan() || solved.residual > options.max_residual {
@@ -362,21 +419,22 @@ fn compute_for<
             change: solved.residual,
         });
     }
-    let mut preview = Vec::with_capacity(n_l * NU * 2);
+    let n_kernel = solved.preview.len();
+    let mut preview = Vec::with_capacity(n_kernel * NU * 2);
     for g in &solved.preview {
         preview.extend(row_major(g));
     }
-    // Kernel layout: input a, output channel o, horizon j at [(a * 2 + o) * n_l + j].
-    let mut preview_rows = vec![0.0; NU * 2 * n_l];
+    // Kernel layout: input a, output channel o, horizon j at [(a * 2 + o) * n + j].
+    let mut preview_rows = vec![0.0; NU * 2 * n_kernel];
     for (j, g) in solved.preview.iter().enumerate() {
         for u in 0..NU {
             for o in 0..2 {
-                preview_rows[(u * 2 + o) * n_l + j] = g[(u, o)];
+                preview_rows[(u * 2 + o) * n_kernel + j] = g[(u, o)];
             }
         }
     }
     let preview_active = preview_rows
-        .chunks_exact(n_l)
+        .chunks_exact(n_kernel.max(1))
         .map(|row| row.iter().any(|&g| g != 0.0))
         .collect();
     let k_e: SMatrix<f64, NU, 2> = solved.k.fixed_columns::<2>(0).into_owned();
@@ -388,15 +446,45 @@ fn compute_for<
         row_major(&k_e),
         row_major(&k_x),
     );
-    let sparse = SparseSystem {
-        a: SparseMatrix::from_dense(&a, NX),
-        b: SparseMatrix::from_dense(&b, NU),
-        c: SparseMatrix::from_dense(&c, NX),
-        k_e: SparseMatrix::from_dense(&k_e, 2),
-        k_x: SparseMatrix::from_dense(&k_x, NX),
+    let system = (&a[..], &b[..], &c[..]);
+    let feedback = (&k_e[..], &k_x[..]);
+    let mut fast_run = None;
+    let servo: Arc<dyn Servo> = if let Some(halves) = &solved.halves {
+        let block = |g: usize| {
+            let mut axis_states = layout.axis_states(g);
+            let states = std::array::from_fn(|_| axis_states.next().expect("NS = blocks"));
+            servo::Block::<NS, MG, 1>::new(
+                (states, split.inputs[g], [g]),
+                system,
+                feedback,
+                (NX, NU),
+            )
+        };
+        let blocks = [block(0), block(1)];
+        fast_run = paired_run::<NG, NS, MG>(halves, &blocks, horizon, (NX, NU));
+        Arc::new(servo::Blocks {
+            blocks,
+            dims: (NX, NU),
+        })
+    } else {
+        let ids = (
+            std::array::from_fn(|i| i),
+            std::array::from_fn(|i| i),
+            [0, 1],
+        );
+        Arc::new(servo::Blocks {
+            blocks: [servo::Block::<NX, NU, 2>::new(
+                ids,
+                system,
+                feedback,
+                (NX, NU),
+            )],
+            dims: (NX, NU),
+        })
     };
     Ok(PreviewGains {
         config: config.clone(),
+        layout,
         nx: NX,
         nu: NU,
         a,
@@ -405,31 +493,95 @@ fn compute_for<
         riccati: row_major(&solved.p),
         k_e,
         k_x,
-        sparse,
         preview,
         preview_rows,
         preview_active,
+        window_sums: solved.window_sums,
+        servo,
+        fast_run,
         residual: solved.residual,
         iterations: solved.iterations,
         spectral_radius: solved.spectral_radius,
     })
 }
 
-/// Adds the model-level reason to a Riccati failure (λ_H = 0 leaves H unobservable).
-fn explain(e: Error, config: &GeneratorConfig) -> Error {
-    match e {
-        Error::NoStabilizingSolution(msg)
-            if config.model == ModelKind::General && msg.contains("ΔH") =>
-        {
-            Error::NoStabilizingSolution(format!(
-                "{msg}. The horizontal angular momentum H enters the ZMP only through Ḣ, so it \
-                 is unobservable and must be weighted: use lambda_h > 0 (got {}) or a q_x with a \
-                 positive H block",
-                config.lambda_h
-            ))
-        }
-        other => other,
+/// The AVX2 batch run of a split problem (x86-64; the built-in shapes N = 4, 6).
+#[cfg(target_arch = "x86_64")]
+fn paired_run<const NG: usize, const NS: usize, const MG: usize>(
+    geo: &[GeometricPreview<NG, MG, 1>; 2],
+    blocks: &[servo::Block<NS, MG, 1>; 2],
+    horizon: Option<usize>,
+    dims: (usize, usize),
+) -> Option<Arc<dyn FastRun>> {
+    use super::paired::{AxisHalf, Paired};
+    let halves = [0, 1].map(|g| AxisHalf {
+        geo: &geo[g],
+        servo: &blocks[g],
+    });
+    match NG {
+        4 => Paired::<NG, MG, 2>::new(halves, horizon, dims).map(|p| Arc::new(p) as _),
+        6 => Paired::<NG, MG, 3>::new(halves, horizon, dims).map(|p| Arc::new(p) as _),
+        _ => None,
     }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn paired_run<const NG: usize, const NS: usize, const MG: usize>(
+    _: &[GeometricPreview<NG, MG, 1>; 2],
+    _: &[servo::Block<NS, MG, 1>; 2],
+    _: Option<usize>,
+    _: (usize, usize),
+) -> Option<Arc<dyn FastRun>> {
+    None
+}
+
+/// Why computing the gains failed: a Riccati failure (typed, explained by [`explain`]) or
+/// another error.
+enum Failure {
+    Dare(DareError),
+    Other(Error),
+}
+
+impl From<DareError> for Failure {
+    fn from(e: DareError) -> Self {
+        Self::Dare(e)
+    }
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        Self::Other(e)
+    }
+}
+
+/// The crate error for a failed solve, with the model-level reason when there is one: in
+/// the general model an undetectable mode carried by ΔH means λ_H = 0 (H reaches the ZMP only
+/// through Ḣ, so it must be weighted). Decided on the mode's state indices, not its text.
+fn explain(failure: Failure, config: &GeneratorConfig) -> Error {
+    let e = match failure {
+        Failure::Dare(e) => e,
+        Failure::Other(e) => return e,
+    };
+    if let DareError::UnreachableMode {
+        mode,
+        defect: Defect::Undetectable,
+        ..
+    } = &e
+    {
+        let layout = config.model.layout();
+        let ham = layout
+            .ham
+            .map(|h| StateLayout::pair(h).map(StateLayout::augmented));
+        if ham.is_some_and(|h| mode.states.iter().any(|s| h.contains(s))) {
+            return Error::NoStabilizingSolution(format!(
+                "{e}. The horizontal angular momentum H enters the ZMP only through Ḣ, so it \
+                 is unobservable and must be weighted: use lambda_h > 0 (got {}) or a q_x with \
+                 a positive H block",
+                config.lambda_h
+            ));
+        }
+    }
+    e.into()
 }
 
 #[cfg(test)]
@@ -444,7 +596,7 @@ mod tests {
     fn kajita_classic_gains_match_published_values() {
         let mut config = GeneratorConfig::paper(ModelKind::TableCart);
         config.com_height = 0.814;
-        config.preview_steps = 320;
+        config.preview_steps = Some(320);
         let g = PreviewGains::compute(&config).unwrap();
         let close = |x: f64, printed: f64, digits: i32| {
             let scale = 10f64.powi(printed.abs().log10().floor() as i32 - digits + 1);
@@ -492,6 +644,73 @@ mod tests {
         }
     }
 
+    /// The λ_H explanation is decided on the mode's state indices (ΔH in the layout), not on
+    /// its name: every state is named "ΔH…" here, and only the true ΔH index is explained.
+    #[test]
+    fn the_lambda_h_reason_is_decided_on_the_state_not_its_name() {
+        use crate::lqr::BadMode;
+        let general = GeneratorConfig::paper(ModelKind::General);
+        let names = vec!["ΔH_looks_like_it".to_string(); 12];
+        let mode = |states: Vec<usize>, defect| {
+            Failure::Dare(DareError::UnreachableMode {
+                mode: BadMode {
+                    eigenvalue_magnitude: 1.0,
+                    states,
+                },
+                defect,
+                names: names.clone(),
+            })
+        };
+        let h_y = StateLayout::augmented(StateLayout::pair(general.model.layout().ham.unwrap())[1]);
+        let explained = |f: Failure, config: &GeneratorConfig| {
+            let e = explain(f, config);
+            assert!(matches!(e, Error::NoStabilizingSolution(_)), "{e:?}");
+            e.to_string().contains("lambda_h > 0")
+        };
+        assert!(explained(mode(vec![h_y], Defect::Undetectable), &general));
+        assert!(
+            !explained(mode(vec![2, 4], Defect::Undetectable), &general),
+            "Δr, Δṙ"
+        );
+        assert!(!explained(
+            mode(vec![h_y], Defect::Unstabilizable),
+            &general
+        ));
+        let cart = GeneratorConfig::paper(ModelKind::TableCart);
+        assert!(
+            !explained(mode(vec![h_y], Defect::Undetectable), &cart),
+            "no H there"
+        );
+    }
+
+    /// An infinite preview: the kernel's gains fold the rest of the sequence into the last
+    /// one, so they sum to the infinite total (the sum of 20,000 gains here).
+    #[test]
+    fn infinite_preview_gains_sum_to_the_whole_sequence() {
+        for model in [ModelKind::TableCart, ModelKind::General] {
+            let mut config = GeneratorConfig::paper(model);
+            config.preview_steps = None;
+            let inf = PreviewGains::compute(&config).unwrap();
+            config.preview_steps = Some(20_000);
+            let long = PreviewGains::compute(&config).unwrap();
+            let n = inf.kernel_steps();
+            assert!((500..4000).contains(&n), "{model:?}: {n}");
+            let sum = |g: &PreviewGains| {
+                let mut s = vec![0.0; 2 * g.nu];
+                for row in g.preview.chunks_exact(2 * g.nu) {
+                    s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
+                }
+                s
+            };
+            let (a, b) = (sum(&inf), sum(&long));
+            let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{model:?}: {x} vs {y}");
+            }
+            assert_eq!(inf.preview_steps(), None);
+        }
+    }
+
     #[test]
     fn cache_returns_the_same_gains() {
         let config = GeneratorConfig::paper(ModelKind::TableCart);
@@ -504,7 +723,7 @@ mod tests {
     fn axis_split_equals_the_full_solve() {
         for model in [ModelKind::TableCart, ModelKind::General] {
             let mut config = GeneratorConfig::paper(model);
-            config.preview_steps = 50;
+            config.preview_steps = Some(50);
             let split = PreviewGains::compute(&config).unwrap();
             // A tiny cross weight between p_x and p_y defeats the split: the full 2-D solve.
             config.q_e = [1.0, 1e-300, 1e-300, 1.0];

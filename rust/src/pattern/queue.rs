@@ -61,7 +61,7 @@ impl PreviewQueue {
     }
 
     /// Validates a block of references and offsets (same length, finite).
-    fn check(reference: &[[f64; 2]], offset: Option<&[[f64; 2]]>) -> Result<()> {
+    pub fn check(reference: &[[f64; 2]], offset: Option<&[[f64; 2]]>) -> Result<()> {
         if let Some(d) = offset {
             if d.len() != reference.len() {
                 return Err(invalid!(

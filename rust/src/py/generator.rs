@@ -5,11 +5,12 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
+use pyo3::Borrowed;
 
 use super::arrays::{to_point, to_points, to_vector, to_weight};
 use super::errors::{guarded, guarded_detached, invalid};
 use super::trajectory::{PyPatternSample, PyTrajectory};
-use crate::pattern::{models, run, GeneratorConfig, ModelKind, OnlineState, PreviewGains};
+use crate::pattern::{run, GeneratorConfig, ModelKind, OnlineState, PreviewGains};
 
 /// A row-major buffer as a numpy array of `shape`.
 pub fn array<'py>(py: Python<'py>, data: &[f64], shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
@@ -39,10 +40,35 @@ fn to_count(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usiz
     })
 }
 
+/// The `preview_steps` argument: omitted (two 1 s steps), `None` (infinite preview) or a
+/// value to check as a count.
+enum PreviewArg<'py> {
+    Omitted,
+    Infinite,
+    Value(Bound<'py, PyAny>),
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for PreviewArg<'py> {
+    type Error = std::convert::Infallible;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> Result<Self, Self::Error> {
+        Ok(if obj.is_none() {
+            Self::Infinite
+        } else {
+            Self::Value(obj.to_owned())
+        })
+    }
+}
+
 fn describe(obj: &Bound<'_, PyAny>) -> String {
     obj.repr()
         .map(|r| r.to_string())
         .unwrap_or_else(|_| "an unprintable object".into())
+}
+
+/// `N_L` as Python prints it: the count, or None for an infinite preview.
+fn steps_repr(steps: Option<usize>) -> String {
+    steps.map_or_else(|| "None".into(), |n| n.to_string())
 }
 
 /// Solved gains of a generator: Riccati solution, feedback and preview gains.
@@ -69,13 +95,14 @@ impl PyGains {
     fn k_x<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         array(py, &self.gains.k_x, &[self.gains.nu, self.gains.nx])
     }
-    /// Preview gains G(1..N_L), (N_L, nu, 2); G(1) = −K_e.
+    /// Preview gains G(1..n), (n, nu, 2); G(1) = −K_e. n = N_L; for an infinite preview n is
+    /// where the rest of the sequence falls below 2⁻⁵⁶ of the whole, and G(n) carries that rest.
     #[getter]
     fn preview<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         array(
             py,
             &self.gains.preview,
-            &[self.gains.preview_steps(), self.gains.nu, 2],
+            &[self.gains.kernel_steps(), self.gains.nu, 2],
         )
     }
     /// Pattern system matrix A, (nx, nx).
@@ -112,7 +139,7 @@ impl PyGains {
         format!(
             "Gains(model={:?}, preview_steps={}, residual={:.2e}, spectral_radius={:.6})",
             self.gains.config.model.name(),
-            self.gains.preview_steps(),
+            steps_repr(self.gains.preview_steps()),
             self.gains.residual,
             self.gains.spectral_radius
         )
@@ -126,7 +153,8 @@ impl PyGains {
 /// p = r − (z_c/g) r̈ + S Ḣ/(M g). Every block is 2-D (x, y); SI units.
 ///
 /// Arguments: `dt` [s] sampling period, `com_height` z_c [m], `mass` M [kg], `gravity` g
-/// [m/s²], `preview_steps` N_L (default round(2 s / dt), two 1 s walking steps).
+/// [m/s²], `preview_steps` N_L (default round(2 s / dt), two 1 s walking steps; `None`: infinite
+/// preview, the reference held at its last value).
 /// Weights: `q_e` on the ZMP error (scalar or (2, 2), default I), `r` on the input increment
 /// (scalar or (nu, nu), default 1e-6 I), `lambda_h` for the paper's Q_x = diag{0, 0, λ_H I, 0, 0}
 /// or a full `q_x` (nx, nx). Gains are solved once per configuration and cached.
@@ -166,7 +194,8 @@ impl PyGenerator {
 #[pymethods]
 impl PyGenerator {
     #[new]
-    #[pyo3(signature = (model = "general", *, dt = 0.005, com_height = 0.3, preview_steps = None,
+    #[pyo3(signature = (model = "general", *, dt = 0.005, com_height = 0.3,
+                        preview_steps = PreviewArg::Omitted,
                         q_e = None, r = None, gravity = 9.81, mass = 16.424, lambda_h = 10.0, q_x = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -174,7 +203,7 @@ impl PyGenerator {
         model: &str,
         dt: f64,
         com_height: f64,
-        preview_steps: Option<&Bound<'_, PyAny>>,
+        preview_steps: PreviewArg<'_>,
         q_e: Option<&Bound<'_, PyAny>>,
         r: Option<&Bound<'_, PyAny>>,
         gravity: f64,
@@ -189,10 +218,11 @@ impl PyGenerator {
         config.gravity = gravity;
         config.mass = mass;
         config.lambda_h = lambda_h;
-        config.preview_steps = match preview_steps.filter(|o| !o.is_none()) {
-            Some(n) => to_count(py, n, "preview_steps")?,
+        config.preview_steps = match preview_steps {
+            PreviewArg::Value(n) => Some(to_count(py, &n, "preview_steps")?),
+            PreviewArg::Infinite => None,
             // Two 1 s walking steps of preview, the paper's choice.
-            None if dt.is_finite() && dt > 0.0 => {
+            PreviewArg::Omitted if dt.is_finite() && dt > 0.0 => {
                 let steps = (2.0 / dt).round().max(1.0);
                 if steps > crate::pattern::MAX_PREVIEW_STEPS as f64 {
                     return Err(invalid(
@@ -204,9 +234,9 @@ impl PyGenerator {
                         ),
                     ));
                 }
-                steps as usize
+                Some(steps as usize)
             }
-            None => 1,
+            PreviewArg::Omitted => Some(1),
         };
         if let Some(q) = q_e.filter(|o| !o.is_none()) {
             let m = to_weight(py, q, "q_e", 2)?;
@@ -260,9 +290,9 @@ impl PyGenerator {
     fn lambda_h(&self) -> f64 {
         self.gains.config.lambda_h
     }
-    /// Preview horizon N_L [samples].
+    /// Preview horizon N_L [samples]; None for an infinite preview.
     #[getter]
-    fn preview_steps(&self) -> usize {
+    fn preview_steps(&self) -> Option<usize> {
         self.gains.preview_steps()
     }
     /// ZMP-error weight Q_e, (2, 2).
@@ -297,11 +327,7 @@ impl PyGenerator {
     /// Names of the state components, in order.
     #[getter]
     fn state_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let names: &[&str] = match self.gains.config.model {
-            ModelKind::TableCart => &models::TABLE_CART_STATE_NAMES,
-            ModelKind::General => &models::GENERAL_STATE_NAMES,
-        };
-        PyList::new(py, names)
+        PyList::new(py, self.gains.layout.state_names)
     }
 
     /// Runs the generator over a whole reference, from rest at X(0) = [zmp_ref[0], 0, …].
@@ -401,11 +427,7 @@ impl PyGenerator {
             .map(|m| to_point(py, m, "measured_zmp"))
             .transpose()?;
         let sample = guarded(py, || self.online().step(&self.gains, measured))?;
-        Ok(PyPatternSample::new(
-            sample,
-            self.gains.config.model,
-            self.gains.config.dt,
-        ))
+        Ok(PyPatternSample::new(sample, self.gains.config.dt))
     }
 
     /// Samples queued, including the one the next step consumes.
@@ -458,7 +480,7 @@ impl PyGenerator {
             c.model.name(),
             c.dt,
             c.com_height,
-            c.preview_steps,
+            steps_repr(c.preview_steps),
             c.lambda_h,
             c.mass
         )
