@@ -85,7 +85,7 @@ class GeneratorConfig:
     q_e: float = 1.0  # weight of the ZMP error sum
     r: float = 1e-6  # weight of the inputs
     lambda_h: float = 10.0  # weight of the HAM (general model)
-    preview_time: float = 2.0  # [s] preview horizon
+    preview_time: float = 2.0  # [s] preview horizon; inf: to the end of the plan (N_L → ∞)
 
     def __post_init__(self) -> None:
         _require(
@@ -103,8 +103,10 @@ class GeneratorConfig:
         )
 
     @property
-    def preview_steps(self) -> int:
-        """Preview samples N_L = round(preview_time / dt)."""
+    def preview_steps(self) -> int | None:
+        """Preview samples N_L = round(preview_time / dt); None (infinite) for inf."""
+        if math.isinf(self.preview_time):
+            return None
         return round(self.preview_time / self.dt)
 
     def build(self) -> Any:
@@ -357,6 +359,9 @@ def _build(cls: type[Any], data: Mapping[str, Any], source: str, section: str) -
         raise ConfigError(f"{source}: [{section}] {e}") from None
 
 
+_UNBOUNDED = {("generator", "preview_time")}  # keys that may be inf (preview to the end)
+
+
 def _checked(kind: Any, value: Any, source: str, section: str, key: str) -> Any:
     """``value`` if it has the TOML type that field type ``kind`` asks for."""
     where = f"{source}: [{section}] {key}"
@@ -371,7 +376,7 @@ def _checked(kind: Any, value: Any, source: str, section: str, key: str) -> Any:
     elif kind is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
-        if not math.isfinite(value):
+        if not math.isfinite(value) and not (value == math.inf and (section, key) in _UNBOUNDED):
             raise ConfigError(f"{where}: expected a finite number, got {value!r}")
         value = float(value)
     elif kind is str:
