@@ -68,6 +68,35 @@ fn is_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
     m.iter().all(|x| x.is_finite())
 }
 
+/// `a · b` for the small fixed sizes of the Riccati iteration, as column axpys over contiguous
+/// columns (which the compiler vectorizes; nalgebra's generic product does not for 6×6).
+#[inline(always)]
+fn mul<const R: usize, const K: usize, const C: usize>(
+    a: &SMatrix<f64, R, K>,
+    b: &SMatrix<f64, K, C>,
+) -> SMatrix<f64, R, C> {
+    let mut c = SMatrix::<f64, R, C>::zeros();
+    let (a, b) = (a.as_slice(), b.as_slice());
+    for (j, cj) in c.as_mut_slice().chunks_exact_mut(R).enumerate() {
+        for (k, ak) in a.chunks_exact(R).enumerate() {
+            let bkj = b[j * K + k];
+            for (ci, ai) in cj.iter_mut().zip(ak) {
+                *ci += ai * bkj;
+            }
+        }
+    }
+    c
+}
+
+/// `aᵀ · b`.
+#[inline(always)]
+fn mul_tn<const K: usize, const R: usize, const C: usize>(
+    a: &SMatrix<f64, K, R>,
+    b: &SMatrix<f64, K, C>,
+) -> SMatrix<f64, R, C> {
+    mul(&a.transpose(), b)
+}
+
 fn symmetrize<const N: usize>(m: &mut SMatrix<f64, N, N>) {
     let t = m.transpose();
     *m += t;
@@ -134,6 +163,7 @@ struct Evaluation<const N: usize, const M: usize> {
     gain_inverse: SMatrix<f64, M, M>,
 }
 
+#[inline(always)]
 fn evaluate<const N: usize, const M: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, M>,
@@ -141,12 +171,13 @@ fn evaluate<const N: usize, const M: usize>(
     r: &SMatrix<f64, M, M>,
     p: &SMatrix<f64, N, N>,
 ) -> Result<Evaluation<N, M>> {
-    let pb = p * b;
-    let gain_inverse = (r + b.transpose() * pb).try_inverse().ok_or_else(|| {
+    let pb = mul(p, b);
+    let gain_inverse = (r + mul_tn(b, &pb)).try_inverse().ok_or_else(|| {
         DareError::NoStabilizingSolution("R + BᵀPB is singular: no optimal gain exists".into())
     })?;
-    let k = gain_inverse * (pb.transpose() * a);
-    let mut residual = a.transpose() * p * a - a.transpose() * pb * k + q - p;
+    let k = mul(&gain_inverse, &mul_tn(&pb, a));
+    let a_t = a.transpose();
+    let mut residual = mul(&mul(&a_t, p), a) - mul(&mul(&a_t, &pb), &k) + q - p;
     symmetrize(&mut residual);
     Ok(Evaluation {
         residual,
@@ -171,6 +202,7 @@ pub fn relative_residual<const N: usize, const M: usize>(
 }
 
 /// Solves the Stein equation X = Aᵀ X A + W by doubling (requires ρ(A) < 1).
+#[inline(always)]
 fn solve_stein<const N: usize>(
     a: &SMatrix<f64, N, N>,
     w: &SMatrix<f64, N, N>,
@@ -179,9 +211,9 @@ fn solve_stein<const N: usize>(
     let mut x = *w;
     let mut ak = *a;
     for _ in 0..max_iterations {
-        let step = ak.transpose() * x * ak;
+        let step = mul(&mul_tn(&ak, &x), &ak);
         x += step;
-        ak = ak * ak;
+        ak = mul(&ak, &ak);
         if step.norm() <= f64::EPSILON * x.norm() || ak.amax() < f64::EPSILON {
             break;
         }
@@ -202,7 +234,7 @@ pub fn solve_dare<const N: usize, const M: usize>(
     options: &DareOptions,
 ) -> Result<DareSolution<N, M>> {
     validate(a, b, q, r)?;
-    match iterate(a, b, q, r, options) {
+    match iterate_dispatched(a, b, q, r, options) {
         Ok(solution) => Ok(solution),
         Err(err @ DareError::InvalidData(_)) => Err(err),
         Err(err) => Err(diagnose(a, b, q, &options.state_names).unwrap_or(err)),
@@ -228,7 +260,37 @@ pub fn diagnose<const N: usize, const M: usize>(
     })
 }
 
+/// [`iterate`] compiled for AVX2 when the CPU has it: the same operations (no fused
+/// multiply-add), so the same bits, on wider vectors.
+fn iterate_dispatched<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, M>,
+    q: &SMatrix<f64, N, N>,
+    r: &SMatrix<f64, M, M>,
+    options: &DareOptions,
+) -> Result<DareSolution<N, M>> {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is available (checked just above).
+        return unsafe { iterate_avx2(a, b, q, r, options) };
+    }
+    iterate(a, b, q, r, options)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn iterate_avx2<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, M>,
+    q: &SMatrix<f64, N, N>,
+    r: &SMatrix<f64, M, M>,
+    options: &DareOptions,
+) -> Result<DareSolution<N, M>> {
+    iterate(a, b, q, r, options)
+}
+
 /// Doubling plus Newton polish, without the failure analysis.
+#[inline(always)]
 fn iterate<const N: usize, const M: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, M>,
@@ -241,7 +303,7 @@ fn iterate<const N: usize, const M: usize>(
         .try_inverse()
         .ok_or_else(|| DareError::InvalidData("R is singular".into()))?;
     let mut ak = *a;
-    let mut gk = b * r_inv * b.transpose();
+    let mut gk = mul(&mul(b, &r_inv), &b.transpose());
     symmetrize(&mut gk);
     let mut hk = *q;
     let identity = SMatrix::<f64, N, N>::identity();
@@ -249,16 +311,16 @@ fn iterate<const N: usize, const M: usize>(
     let mut change = f64::INFINITY;
     while iterations < options.max_iterations {
         iterations += 1;
-        let w_inv = (identity + gk * hk).try_inverse().ok_or_else(|| {
+        let w_inv = (identity + mul(&gk, &hk)).try_inverse().ok_or_else(|| {
             DareError::NoStabilizingSolution("doubling broke down: I + G H is singular".into())
         })?;
-        let w_a = w_inv * ak;
-        let w_g = w_inv * gk;
-        let mut h_next = hk + ak.transpose() * hk * w_a;
-        let mut g_next = gk + ak * w_g * ak.transpose();
+        let w_a = mul(&w_inv, &ak);
+        let w_g = mul(&w_inv, &gk);
+        let mut h_next = hk + mul(&mul_tn(&ak, &hk), &w_a);
+        let mut g_next = gk + mul(&mul(&ak, &w_g), &ak.transpose());
         symmetrize(&mut h_next);
         symmetrize(&mut g_next);
-        ak *= w_a;
+        ak = mul(&ak, &w_a);
         change = (h_next - hk).norm() / h_next.norm().max(f64::MIN_POSITIVE);
         hk = h_next;
         gk = g_next;
@@ -285,7 +347,7 @@ fn iterate<const N: usize, const M: usize>(
         if eval.residual.norm() / p_norm(&p) <= options.polish_below {
             break;
         }
-        let closed = a - b * eval.k;
+        let closed = a - mul(b, &eval.k);
         let mut candidate = p + solve_stein(&closed, &eval.residual, 64);
         symmetrize(&mut candidate);
         let next = evaluate(a, b, q, r, &candidate)?;
@@ -296,7 +358,7 @@ fn iterate<const N: usize, const M: usize>(
         p = candidate;
         eval = next;
     }
-    let closed_loop = a - b * eval.k;
+    let closed_loop = a - mul(b, &eval.k);
     let rho = spectral_radius(&to_dynamic(&closed_loop)).ok_or(DareError::NotConverged {
         what: "closed-loop eigenvalues (Schur)",
         iterations: 10_000,
@@ -388,6 +450,52 @@ mod tests {
             }
             other => panic!("unexpected {other:?}"),
         }
+    }
+
+    /// The AVX2 build of the iteration gives the portable one's bits (no fused multiply-add).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_iteration_is_bit_identical() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // One axis of Kajita's cart with integral action (4 states).
+        let (dt, t2) = (0.005, 0.3 / 9.81);
+        let a = SMatrix::<f64, 4, 4>::from_row_slice(&[
+            1.0,
+            1.0,
+            dt,
+            dt * dt / 2.0 - t2, //
+            0.0,
+            1.0,
+            dt,
+            dt * dt / 2.0, //
+            0.0,
+            0.0,
+            1.0,
+            dt, //
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        ]);
+        let b = SMatrix::<f64, 4, 1>::new(
+            dt * dt * dt / 6.0 - t2 * dt,
+            dt * dt * dt / 6.0,
+            dt * dt / 2.0,
+            dt,
+        );
+        let mut q = SMatrix::<f64, 4, 4>::zeros();
+        q[(0, 0)] = 1.0;
+        let r = Matrix1::new(1e-6);
+        let options = DareOptions::default();
+        let plain = iterate(&a, &b, &q, &r, &options).unwrap();
+        // SAFETY: AVX2 checked above.
+        let wide = unsafe { iterate_avx2(&a, &b, &q, &r, &options) }.unwrap();
+        assert_eq!(plain.p, wide.p);
+        assert_eq!(plain.k, wide.k);
+        assert_eq!(plain.closed_loop, wide.closed_loop);
+        assert_eq!(plain.spectral_radius, wide.spectral_radius);
     }
 
     #[test]

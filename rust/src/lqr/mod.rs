@@ -18,6 +18,4 @@ pub use augmented::augment;
 pub use dare::{relative_residual, solve_dare, DareOptions, DareSolution};
 pub use error::{DareError, Defect};
 pub use modes::BadMode;
-pub use preview::{
-    decay_horizon, infinite_preview_gains, preview_gains, GeometricPreview, DECAY_TOLERANCE,
-};
+pub use preview::{decay_horizon_bound, preview_gains, GeometricPreview, DECAY_TOLERANCE};

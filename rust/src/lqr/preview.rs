@@ -30,72 +30,11 @@ pub fn preview_gains<const N: usize, const M: usize, const NY: usize>(
     solution: &DareSolution<N, M>,
     n: usize,
 ) -> Vec<SMatrix<f64, M, NY>> {
-    gains_and_next(b, solution, n).0
-}
-
-/// G(1..=n) and X(n) = M^{n−1} X(1), the vector of G(n+1) = L X(n).
-fn gains_and_next<const N: usize, const M: usize, const NY: usize>(
-    b: &SMatrix<f64, N, M>,
-    solution: &DareSolution<N, M>,
-    n: usize,
-) -> (Vec<SMatrix<f64, M, NY>>, SMatrix<f64, N, NY>) {
-    let mut gains = Vec::with_capacity(n);
-    let g = GeometricPreview::<N, M, NY>::start(b, solution);
-    if n == 0 {
-        return (gains, g.x1);
-    }
-    gains.push(g.g1);
-    let mut x = g.x1;
-    for _ in 1..n {
-        gains.push(g.l * x);
-        x = g.m * x;
-    }
-    (gains, x)
-}
-
-/// G(1..=n) of an infinite preview for a direct sum over n samples: G(n) also carries the
-/// rest of the sequence, Σ_{j>n} G(j) = L (I − M)⁻¹ X(n), so that the n-sample sum of a
-/// reference held from k+n on equals the infinite one. `None` if I − M is singular.
-pub fn infinite_preview_gains<const N: usize, const M: usize, const NY: usize>(
-    b: &SMatrix<f64, N, M>,
-    solution: &DareSolution<N, M>,
-    n: usize,
-) -> Option<Vec<SMatrix<f64, M, NY>>> {
-    let (mut gains, x) = gains_and_next::<N, M, NY>(b, solution, n.max(1));
-    let g = GeometricPreview::<N, M, NY>::start(b, solution);
-    let tail = g.l * ((SMatrix::<f64, N, N>::identity() - g.m).try_inverse()? * x);
-    if let Some(last) = gains.last_mut() {
-        *last += tail;
-    }
-    Some(gains)
+    GeometricPreview::<N, M, NY>::start(b, solution).gains(n, false)
 }
 
 /// Relative weight below which the rest of an infinite preview is round-off: 2⁻⁵⁶.
 pub const DECAY_TOLERANCE: f64 = 1.0 / (1u64 << 56) as f64;
-
-/// The number of gains n (≤ `max_n`) after which the rest of the infinite sequence weighs
-/// less than [`DECAY_TOLERANCE`] of the whole: Σ_{j>n} |G(j)| ≤ ‖L‖ ‖X(n)‖ / (1 − ρ) (the
-/// asymptotic geometric bound, ρ = ρ(Ãc)) against Σ_{j≤n} |G(j)|, in max norms. Returns
-/// `max_n` when the sequence decays too slowly to get there.
-pub fn decay_horizon<const N: usize, const M: usize, const NY: usize>(
-    b: &SMatrix<f64, N, M>,
-    solution: &DareSolution<N, M>,
-    max_n: usize,
-) -> usize {
-    let g = GeometricPreview::<N, M, NY>::start(b, solution);
-    let rate = (1.0 - solution.spectral_radius).max(f64::MIN_POSITIVE);
-    let l_norm = g.l.abs().column_sum().amax(); // ‖L‖∞-style bound: |L x| ≤ this · max|x|
-    let mut total = g.g1.amax();
-    let mut x = g.x1;
-    for n in 1..max_n {
-        if l_norm * x.amax() / rate <= DECAY_TOLERANCE * total {
-            return n;
-        }
-        total += (g.l * x).amax();
-        x = g.m * x;
-    }
-    max_n
-}
 
 /// The preview gains in geometric form, `G(1)` and `G(j) = L M^{j−2} X(1)` (j ≥ 2), plus the
 /// leaving and hold terms of the window recursion (module documentation).
@@ -114,6 +53,8 @@ pub struct GeometricPreview<const N: usize, const M: usize, const NY: usize> {
     /// H = Σ_{i=0..N_L−2} M^i X(1) ((I − M)⁻¹ X(1) for N_L = ∞): h(k) = H p for a
     /// reference constant from k+2 on.
     pub hold: SMatrix<f64, N, NY>,
+    /// Whether this is the infinite preview.
+    pub infinite: bool,
 }
 
 impl<const N: usize, const M: usize, const NY: usize> GeometricPreview<N, M, NY> {
@@ -131,14 +72,16 @@ impl<const N: usize, const M: usize, const NY: usize> GeometricPreview<N, M, NY>
             x1,
             leaving: SMatrix::zeros(),
             hold: SMatrix::zeros(),
+            infinite: false,
         }
     }
 
     /// The geometric form for a window of `n_l` samples (`None`: infinite preview).
     ///
-    /// A finite window accumulates H and M^{N_L−1} X(1) by the same recursion as
-    /// [`preview_gains`] (N_L − 1 products by M); the infinite one solves (I − M) H = X(1),
-    /// which is regular because ρ(M) < 1. `None` is returned if that solve fails.
+    /// A finite window gets H = S(N_L − 1) and M^{N_L−1} X(1) by doubling, with
+    /// S(m) = Σ_{i<m} M^i X(1): S(a + b) = S(a) + M^a S(b) — O(log N_L) products of M, so
+    /// the gains cost the same for any N_L. The infinite one solves (I − M) H = X(1), regular
+    /// because ρ(M) < 1; `None` is returned if that fails.
     pub fn new(
         b: &SMatrix<f64, N, M>,
         solution: &DareSolution<N, M>,
@@ -147,19 +90,81 @@ impl<const N: usize, const M: usize, const NY: usize> GeometricPreview<N, M, NY>
         let mut g = Self::start(b, solution);
         match n_l {
             Some(n_l) => {
-                let mut x = g.x1;
-                for _ in 1..n_l {
-                    g.hold += x;
-                    x = g.m * x;
+                let (mut sum, mut power) = (SMatrix::<f64, N, NY>::zeros(), SMatrix::identity());
+                let (mut sum_2b, mut power_2b) = (g.x1, g.m); // S(2^b), M^(2^b)
+                let mut m = n_l.saturating_sub(1);
+                while m > 0 {
+                    if m & 1 == 1 {
+                        sum += power * sum_2b;
+                        power *= power_2b;
+                    }
+                    m >>= 1;
+                    if m > 0 {
+                        sum_2b += power_2b * sum_2b;
+                        power_2b = power_2b * power_2b;
+                    }
                 }
-                g.leaving = x;
+                g.hold = sum;
+                g.leaving = power * g.x1;
             }
             None => {
                 g.hold = (SMatrix::<f64, N, N>::identity() - g.m).try_inverse()? * g.x1;
+                g.infinite = true;
             }
         }
         Some(g)
     }
+
+    /// G(1..=n) by the recursion of eq. 7d (G(j+1) = L X(j), X(j+1) = M X(j)). For the
+    /// infinite preview G(n) also carries the rest of the sequence,
+    /// Σ_{j>n} G(j) = L M^{n−1} H, so that the n-sample sum of a reference held from k+n on
+    /// equals the infinite one.
+    pub fn gains(&self, n: usize, fold_tail: bool) -> Vec<SMatrix<f64, M, NY>> {
+        let mut gains = Vec::with_capacity(n);
+        if n == 0 {
+            return gains;
+        }
+        gains.push(self.g1);
+        let (mut x, mut tail) = (self.x1, self.hold);
+        for _ in 1..n {
+            gains.push(self.l * x);
+            x = self.m * x;
+            if fold_tail {
+                tail = self.m * tail;
+            }
+        }
+        if fold_tail {
+            if let Some(last) = gains.last_mut() {
+                *last += self.l * tail;
+            }
+        }
+        gains
+    }
+
+    /// The number of gains n (≤ `max_n`) after which the rest of the infinite sequence weighs
+    /// less than [`DECAY_TOLERANCE`] of the whole: Σ_{j>n} |G(j)| ≤ ‖L‖ ‖X(n)‖ / (1 − ρ) (the
+    /// asymptotic geometric bound, ρ = ρ(Ãc)) against Σ_{j≤n} |G(j)|, in max norms. Returns
+    /// `max_n` when the sequence decays too slowly to get there.
+    pub fn decay_horizon(&self, rho: f64, max_n: usize) -> usize {
+        let rate = (1.0 - rho).max(f64::MIN_POSITIVE);
+        let l_norm = self.l.abs().column_sum().amax(); // |L x| ≤ this · max|x|
+        let mut total = self.g1.amax();
+        let mut x = self.x1;
+        for n in 1..max_n {
+            if l_norm * x.amax() / rate <= DECAY_TOLERANCE * total {
+                return n;
+            }
+            total += (self.l * x).amax();
+            x = self.m * x;
+        }
+        max_n
+    }
+}
+
+/// The shortest horizon any decaying sequence of spectral radius `rho` can have: ρ^n must
+/// reach [`DECAY_TOLERANCE`] (a lower bound of [`GeometricPreview::decay_horizon`]).
+pub fn decay_horizon_bound(rho: f64) -> f64 {
+    DECAY_TOLERANCE.ln() / rho.ln()
 }
 
 #[cfg(test)]
@@ -204,12 +209,23 @@ mod tests {
         }
         assert!((hold - g.hold).amax() <= 1e-12 * hold.amax());
         assert!((power * g.x1 - g.leaving).amax() <= 1e-12 * g.x1.amax());
+        assert_eq!(g.gains(n_l, false), gains);
+        for n_l in [2, 3, 17, 64, 65] {
+            let d = GeometricPreview::<4, 1, 1>::new(&b, &sol, Some(n_l)).unwrap();
+            let direct: SMatrix<f64, 4, 1> =
+                (0..n_l - 1).fold(SMatrix::zeros(), |s, i| s + g.m.pow(i as u32) * g.x1);
+            assert!(
+                (d.hold - direct).amax() <= 1e-12 * direct.amax(),
+                "N_L = {n_l}"
+            );
+        }
         // Infinite: (I − M) H = X(1), and H is the limit of the finite sums.
         let inf = GeometricPreview::<4, 1, 1>::new(&b, &sol, None).unwrap();
         // The infinite gains' tail, folded into G(n): their sum is the infinite sum.
-        let n = decay_horizon::<4, 1, 1>(&b, &sol, 100_000);
+        let n = inf.decay_horizon(sol.spectral_radius, 100_000);
         assert!(n > 100 && n < 5_000, "horizon {n}");
-        let folded = infinite_preview_gains::<4, 1, 1>(&b, &sol, n).unwrap();
+        assert!(n as f64 >= decay_horizon_bound(sol.spectral_radius));
+        let folded = inf.gains(n, true);
         let total: SMatrix<f64, 1, 1> = folded.iter().sum();
         let exact = inf.g1 + inf.l * inf.hold;
         assert!(
