@@ -1,9 +1,10 @@
-//! Gains of the preview servo for one configuration: the Riccati solution P̃, K_e, K_x, the
-//! preview gains G(1..N_L) of the direct kernel and their geometric form for the batch
-//! recursion. Computed once per configuration and shared through a small process-wide cache,
-//! so rebuilding a generator with the same settings costs a lookup.
+//! Gains of the preview servo for one configuration: the Riccati solution P̃, K_e, K_x and the
+//! preview gains in geometric form (the batch recursion); the explicit G(1..N_L) of the online
+//! step's direct kernel follow from them on first use. Computed once per configuration and
+//! shared through a small process-wide cache, so rebuilding a generator with the same settings
+//! costs a lookup.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use nalgebra::SMatrix;
 
@@ -14,8 +15,8 @@ use super::recursion::{self, WindowSums};
 use super::servo::{self, FastRun, Servo};
 use crate::error::{Error, Result};
 use crate::lqr::{
-    augment, decay_horizon, infinite_preview_gains, preview_gains, relative_residual, solve_dare,
-    DareError, DareOptions, DareSolution, Defect, GeometricPreview,
+    augment, decay_horizon_bound, solve_dare, DareError, DareOptions, DareSolution, Defect,
+    GeometricPreview,
 };
 
 /// Gains and system matrices of a configured generator. Matrices are row-major.
@@ -41,17 +42,10 @@ pub struct PreviewGains {
     pub k_e: Vec<f64>,
     /// State gain K_x, (nu, nx).
     pub k_x: Vec<f64>,
-    /// Preview gains of the direct kernel G(1..=n), (n, nu, 2); G(1) = −K_e. n = N_L for a
-    /// finite preview. For an infinite one n is the [`decay_horizon`] (the rest of the
-    /// sequence below 2⁻⁵⁶ of the whole) and G(n) carries Σ_{j>n} G(j), so that a reference
-    /// held from k+n on is previewed exactly.
-    pub preview: Vec<f64>,
-    /// The same gains laid out for the preview kernel, (nu, 2, n): row (a, o) is
-    /// [G(1)[a,o], G(2)[a,o], …, G(n)[a,o]].
-    pub preview_rows: Vec<f64>,
-    /// Whether row (a, o) of `preview_rows` has a non-zero entry, (nu, 2).
-    pub preview_active: Vec<bool>,
-    /// The geometric form of the gains: the batch `run`'s preview sums in O(N).
+    /// The explicit gains of the direct kernel, built on first use ([`PreviewGains::kernel`]).
+    kernel: OnceLock<Kernel>,
+    /// The geometric form of the gains: the batch `run`'s preview sums in O(N), and the
+    /// source of the direct kernel's gains.
     pub window_sums: Arc<dyn WindowSums>,
     /// The state update in fixed sizes per block (shared by `step` and `run`).
     pub servo: Arc<dyn Servo>,
@@ -66,16 +60,72 @@ pub struct PreviewGains {
     pub spectral_radius: f64,
 }
 
+/// The explicit preview gains of the online step's direct kernel.
+#[derive(Debug, Clone)]
+pub struct Kernel {
+    /// Gains n: N_L, or for an infinite preview the decay horizon (the rest of the sequence
+    /// below 2⁻⁵⁶ of the whole; `lqr::GeometricPreview::decay_horizon`).
+    pub steps: usize,
+    /// G(1..=n), (n, nu, 2); G(1) = −K_e. For an infinite preview G(n) also carries
+    /// Σ_{j>n} G(j), so that a reference held from k+n on is previewed exactly.
+    pub preview: Vec<f64>,
+    /// The same gains laid out for the kernel, (nu, 2, n): row (a, o) is
+    /// [G(1)[a,o], G(2)[a,o], …, G(n)[a,o]].
+    pub rows: Vec<f64>,
+    /// Whether row (a, o) of `rows` has a non-zero entry, (nu, 2).
+    pub active: Vec<bool>,
+}
+
+impl Kernel {
+    fn new(window_sums: &dyn WindowSums, config: &GeneratorConfig, nu: usize, rho: f64) -> Self {
+        let steps = match config.preview_steps {
+            Some(n_l) => n_l,
+            None => window_sums.decay_horizon(rho, MAX_PREVIEW_STEPS),
+        };
+        let preview = window_sums.gains(steps, nu);
+        // Kernel layout: input a, output channel o, horizon j at [(a * 2 + o) * n + j].
+        let mut rows = vec![0.0; preview.len()];
+        for (j, g) in preview.chunks_exact(2 * nu).enumerate() {
+            for (ao, &v) in g.iter().enumerate() {
+                rows[ao * steps + j] = v;
+            }
+        }
+        let active = rows
+            .chunks_exact(steps.max(1))
+            .map(|row| row.iter().any(|&g| g != 0.0))
+            .collect();
+        Self {
+            steps,
+            preview,
+            rows,
+            active,
+        }
+    }
+}
+
 impl PreviewGains {
     /// Preview horizon N_L; `None` for an infinite preview.
     pub fn preview_steps(&self) -> Option<usize> {
         self.config.preview_steps
     }
 
+    /// The direct kernel's explicit gains, computed on the first call (O(N_L); `run` never
+    /// needs them, `step` and `Gains.preview` do).
+    pub fn kernel(&self) -> &Kernel {
+        self.kernel.get_or_init(|| {
+            Kernel::new(
+                &*self.window_sums,
+                &self.config,
+                self.nu,
+                self.spectral_radius,
+            )
+        })
+    }
+
     /// Samples the direct kernel of `step` reads: N_L, or the decay horizon of an infinite
-    /// preview (see [`PreviewGains::preview`]).
+    /// preview (see [`Kernel::steps`]).
     pub fn kernel_steps(&self) -> usize {
-        self.preview.len() / (2 * self.nu)
+        self.kernel().steps
     }
 
     /// Computes the gains for `config` (validated here), without the cache.
@@ -132,25 +182,10 @@ struct Solved<const NA: usize, const NU: usize, const NG: usize, const MG: usize
     halves: Option<[GeometricPreview<NG, MG, 1>; 2]>,
     p: SMatrix<f64, NA, NA>,
     k: SMatrix<f64, NU, NA>,
-    /// Direct-kernel gains G(1..=n), (NU, 2) each.
-    preview: Vec<SMatrix<f64, NU, 2>>,
     window_sums: Arc<dyn WindowSums>,
     residual: f64,
     iterations: usize,
     spectral_radius: f64,
-}
-
-/// Direct-kernel gains of one (sub)problem for `horizon` (N_L, or infinite with `n` gains).
-fn kernel_gains<const N: usize, const M: usize, const NY: usize>(
-    b: &SMatrix<f64, N, M>,
-    sol: &DareSolution<N, M>,
-    horizon: Option<usize>,
-    n: usize,
-) -> std::result::Result<Vec<SMatrix<f64, M, NY>>, DareError> {
-    match horizon {
-        Some(n_l) => Ok(preview_gains::<N, M, NY>(b, sol, n_l)),
-        None => infinite_preview_gains::<N, M, NY>(b, sol, n).ok_or_else(singular_loop),
-    }
 }
 
 /// The geometric form of one (sub)problem's gains for `horizon`.
@@ -166,18 +201,18 @@ fn singular_loop() -> DareError {
     DareError::NoStabilizingSolution("I − Ãc is singular: the closed loop has a unit pole".into())
 }
 
-/// The direct kernel's length for an infinite preview: the longest decay horizon of the
-/// (sub)problems, refused when it would exceed [`MAX_PREVIEW_STEPS`].
-fn infinite_kernel_steps(horizons: impl IntoIterator<Item = usize>, rho: f64) -> Result<usize> {
-    let n = horizons.into_iter().max().unwrap_or(1);
-    if n >= MAX_PREVIEW_STEPS {
+/// Refuses an infinite preview whose gains cannot decay to round-off within
+/// [`MAX_PREVIEW_STEPS`] samples (the online step could not sum them); `run` alone would not
+/// mind, but a generator must be able to step.
+fn check_decay(horizon: Option<usize>, rho: f64) -> Result<()> {
+    if horizon.is_none() && decay_horizon_bound(rho) >= MAX_PREVIEW_STEPS as f64 {
         return Err(crate::invalid!(
             "preview_steps = None (infinite preview): the preview gains decay too slowly \
              (closed-loop spectral radius {rho:.9}) for the online step to sum them within \
              {MAX_PREVIEW_STEPS} samples; give a finite preview_steps"
         ));
     }
-    Ok(n)
+    Ok(())
 }
 
 /// Index sets that split the augmented problem into two independent halves: the states and
@@ -186,6 +221,67 @@ fn infinite_kernel_steps(horizons: impl IntoIterator<Item = usize>, rho: f64) ->
 struct AxisSplit<const NG: usize, const MG: usize> {
     states: [[usize; NG]; 2],
     inputs: [[usize; MG]; 2],
+    /// Signs (states, inputs) that turn the x half into the y half when the weights are
+    /// symmetric: −1 on the blocks reaching the ZMP through S (H, Ḣ) and on Ḧ.
+    mirror: ([f64; NG], [f64; MG]),
+}
+
+/// One half's (Ã, B̃, Q, R).
+type Half<const NG: usize, const MG: usize> = (
+    SMatrix<f64, NG, NG>,
+    SMatrix<f64, NG, MG>,
+    SMatrix<f64, NG, NG>,
+    SMatrix<f64, MG, MG>,
+);
+
+/// `T m T'` for diagonal sign matrices T = diag(`rows`), T' = diag(`cols`): exact.
+fn flip<const R: usize, const C: usize>(
+    m: &SMatrix<f64, R, C>,
+    rows: &[f64; R],
+    cols: &[f64; C],
+) -> SMatrix<f64, R, C> {
+    SMatrix::from_fn(|i, j| rows[i] * cols[j] * m[(i, j)])
+}
+
+/// A half with the signs of `(s, u)` flipped: (T Ã T, T B̃ U, T Q T, U R U).
+fn mirror<const NG: usize, const MG: usize>(
+    (a, b, q, r): &Half<NG, MG>,
+    (s, u): &([f64; NG], [f64; MG]),
+) -> Half<NG, MG> {
+    (flip(a, s, s), flip(b, s, u), flip(q, s, s), flip(r, u, u))
+}
+
+/// The geometric preview of the mirrored half: M' = T M T, X(1)' = T X(1), L' = U L T,
+/// G(1)' = U G(1), and the leaving and hold terms flipped like X(1) (p keeps its sign).
+fn mirrored_preview<const NG: usize, const MG: usize>(
+    geo: &GeometricPreview<NG, MG, 1>,
+    (s, u): &([f64; NG], [f64; MG]),
+) -> GeometricPreview<NG, MG, 1> {
+    GeometricPreview {
+        g1: flip(&geo.g1, u, &[1.0]),
+        l: flip(&geo.l, u, s),
+        m: flip(&geo.m, s, s),
+        x1: flip(&geo.x1, s, &[1.0]),
+        leaving: flip(&geo.leaving, s, &[1.0]),
+        hold: flip(&geo.hold, s, &[1.0]),
+        infinite: geo.infinite,
+    }
+}
+
+/// The solution of the mirrored half: P' = T P T, K' = U K T, Λ' = U Λ U, Ãc' = T Ãc T
+/// (it solves the mirrored equation exactly, as sign flips are exact); the same residual,
+/// iterations and spectrum.
+fn mirrored<const NG: usize, const MG: usize>(
+    sol: &DareSolution<NG, MG>,
+    (s, u): &([f64; NG], [f64; MG]),
+) -> DareSolution<NG, MG> {
+    DareSolution {
+        p: flip(&sol.p, s, s),
+        k: flip(&sol.k, u, s),
+        gain_inverse: flip(&sol.gain_inverse, u, u),
+        closed_loop: flip(&sol.closed_loop, s, s),
+        ..sol.clone()
+    }
 }
 
 impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
@@ -209,9 +305,16 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
             (states, inputs)
         };
         let ((sx, ux), (sy, uy)) = (axis(0), axis(1));
+        let sign = |crossed: bool| if crossed { -1.0 } else { 1.0 };
+        let mut state_signs = [1.0; NG];
+        for (b, s) in state_signs.iter_mut().skip(1).enumerate() {
+            *s = sign(layout.crosses_axes(b));
+        }
+        let input_signs = std::array::from_fn(|i| sign(i > 0 && layout.ham_acc.is_some()));
         Self {
             states: [sx, sy],
             inputs: [ux, uy],
+            mirror: (state_signs, input_signs),
         }
     }
 
@@ -247,42 +350,43 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
     fn solve<const NA: usize, const NU: usize>(
         &self,
         (a, b, q, r): Problem<'_, NA, NU>,
-        options: &DareOptions,
+        (options, layout): (&DareOptions, &StateLayout),
         horizon: Option<usize>,
     ) -> std::result::Result<Solved<NA, NU, NG, MG>, Failure> {
-        let mut halves = Vec::with_capacity(2);
+        let mut halves: Vec<(SMatrix<f64, NG, MG>, DareSolution<NG, MG>)> = Vec::with_capacity(2);
+        let mut problems = Vec::with_capacity(2);
         for g in 0..2 {
             let (s, u) = (&self.states[g], &self.inputs[g]);
             let ag = SMatrix::<f64, NG, NG>::from_fn(|i, j| a[(s[i], s[j])]);
             let bg = SMatrix::<f64, NG, MG>::from_fn(|i, j| b[(s[i], u[j])]);
             let qg = SMatrix::<f64, NG, NG>::from_fn(|i, j| q[(s[i], s[j])]);
             let rg = SMatrix::<f64, MG, MG>::from_fn(|i, j| r[(u[i], u[j])]);
-            let names = DareOptions {
-                state_names: s.iter().map(|&i| options.state_names[i].clone()).collect(),
-                ..options.clone()
-            };
-            let sol = solve_dare(&ag, &bg, &qg, &rg, &names)
-                .map_err(|e| e.remap(s, &options.state_names))?;
+            // Symmetric weights: the y half is the x half with the signs of `mirror` flipped
+            // (exactly), so its solution is the x half's with the same flips.
+            if g == 1 && mirror(&problems[0], &self.mirror) == (ag, bg, qg, rg) {
+                let (_, sol) = &halves[0];
+                halves.push((bg, mirrored(sol, &self.mirror)));
+                continue;
+            }
+            // State names only matter for an error: made then, for the whole problem.
+            let sol = solve_dare(&ag, &bg, &qg, &rg, options)
+                .map_err(|e| e.remap(s, &layout.augmented_state_names()))?;
+            problems.push((ag, bg, qg, rg));
             halves.push((bg, sol));
         }
         let spectral_radius = halves
             .iter()
             .map(|h| h.1.spectral_radius)
             .fold(0.0, f64::max);
-        let n_kernel = match horizon {
-            Some(n_l) => n_l,
-            None => infinite_kernel_steps(
-                halves
-                    .iter()
-                    .map(|(bg, sol)| decay_horizon::<NG, MG, 1>(bg, sol, MAX_PREVIEW_STEPS)),
-                spectral_radius,
-            )?,
-        };
+        check_decay(horizon, spectral_radius)?;
         let mut p = SMatrix::<f64, NA, NA>::zeros();
         let mut k = SMatrix::<f64, NU, NA>::zeros();
-        let mut preview = vec![SMatrix::<f64, NU, 2>::zeros(); n_kernel];
-        let mut blocks = Vec::with_capacity(2);
+        let mut blocks: Vec<recursion::Block<NG, MG, 1>> = Vec::with_capacity(2);
         let mut iterations = 0;
+        // ‖F(P) − P‖ and ‖P‖ of the assembled problem from the halves' (the full P is the
+        // halves' blocks, so the squared Frobenius norms add).
+        let (mut defect2, mut norm2) = (0.0, 0.0);
+        let mirrored_y = halves.len() == 2 && problems.len() == 1;
         for (g, (bg, sol)) in halves.iter().enumerate() {
             let (s, u) = (&self.states[g], &self.inputs[g]);
             for i in 0..NG {
@@ -295,20 +399,21 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
                     k[(u[i], s[j])] = sol.k[(i, j)];
                 }
             }
-            let half = kernel_gains::<NG, MG, 1>(bg, sol, horizon, n_kernel)?;
-            for (full, half) in preview.iter_mut().zip(half) {
-                for i in 0..MG {
-                    full[(u[i], g)] = half[(i, 0)];
-                }
-            }
+            let geo = match (g, mirrored_y) {
+                (1, true) => mirrored_preview(&blocks[0].geo, &self.mirror),
+                _ => geometric::<NG, MG, 1>(bg, sol, horizon)?,
+            };
             blocks.push(recursion::Block {
-                geo: geometric::<NG, MG, 1>(bg, sol, horizon)?,
+                geo,
                 inputs: *u,
                 channels: [g],
             });
             iterations = iterations.max(sol.iterations);
+            let norm = sol.p.norm_squared();
+            norm2 += norm;
+            defect2 += sol.residual * sol.residual * norm;
         }
-        let residual = relative_residual(a, b, q, r, &p);
+        let residual = (defect2 / norm2.max(f64::MIN_POSITIVE)).sqrt();
         let blocks: [recursion::Block<NG, MG, 1>; 2] = blocks
             .try_into()
             .map_err(|_| Error::Internal("two axis halves".into()))?;
@@ -316,7 +421,6 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
             halves: Some([blocks[0].geo.clone(), blocks[1].geo.clone()]),
             p,
             k,
-            preview,
             window_sums: Arc::new(recursion::Blocks { blocks, horizon }),
             residual,
             iterations,
@@ -336,18 +440,13 @@ type Problem<'a, const NA: usize, const NU: usize> = (
 /// Solves the full augmented problem without exploiting any structure.
 fn solve_full<const NA: usize, const NU: usize, const NG: usize, const MG: usize>(
     (a, b, q, r): Problem<'_, NA, NU>,
-    options: &DareOptions,
+    (options, layout): (&DareOptions, &StateLayout),
     horizon: Option<usize>,
 ) -> std::result::Result<Solved<NA, NU, NG, MG>, Failure> {
-    let sol = solve_dare(a, b, q, r, options)?;
-    let n_kernel = match horizon {
-        Some(n_l) => n_l,
-        None => infinite_kernel_steps(
-            [decay_horizon::<NA, NU, 2>(b, &sol, MAX_PREVIEW_STEPS)],
-            sol.spectral_radius,
-        )?,
-    };
-    let preview = kernel_gains::<NA, NU, 2>(b, &sol, horizon, n_kernel)?;
+    let identity: [usize; NA] = std::array::from_fn(|i| i);
+    let sol = solve_dare(a, b, q, r, options)
+        .map_err(|e| e.remap(&identity, &layout.augmented_state_names()))?;
+    check_decay(horizon, sol.spectral_radius)?;
     let block = recursion::Block {
         geo: geometric::<NA, NU, 2>(b, &sol, horizon)?,
         inputs: std::array::from_fn(|i| i),
@@ -357,7 +456,6 @@ fn solve_full<const NA: usize, const NU: usize, const NG: usize, const MG: usize
         halves: None,
         p: sol.p,
         k: sol.k,
-        preview,
         window_sums: Arc::new(recursion::Blocks {
             blocks: [block],
             horizon,
@@ -398,18 +496,15 @@ fn compute_for<
         }
     }
     let r = SMatrix::<f64, NU, NU>::from_row_slice(&config.r);
-    let options = DareOptions {
-        state_names: layout.augmented_state_names(),
-        ..DareOptions::default()
-    };
+    let options = DareOptions::default();
     let horizon = config.preview_steps;
     let split = AxisSplit::<NG, MG>::of(layout);
     let problem = (&a_aug, &b_aug, &q, &r);
     let splits = split.decouples(&a_aug, &b_aug, &q, &r);
     let solved = if splits {
-        split.solve(problem, &options, horizon)
+        split.solve(problem, (&options, layout), horizon)
     } else {
-        solve_full(problem, &options, horizon)
+        solve_full(problem, (&options, layout), horizon)
     }
     .map_err(|e| explain(e, config))?;
     if solved.residual.is_nan() || solved.residual > options.max_residual {
@@ -419,24 +514,6 @@ fn compute_for<
             change: solved.residual,
         });
     }
-    let n_kernel = solved.preview.len();
-    let mut preview = Vec::with_capacity(n_kernel * NU * 2);
-    for g in &solved.preview {
-        preview.extend(row_major(g));
-    }
-    // Kernel layout: input a, output channel o, horizon j at [(a * 2 + o) * n + j].
-    let mut preview_rows = vec![0.0; NU * 2 * n_kernel];
-    for (j, g) in solved.preview.iter().enumerate() {
-        for u in 0..NU {
-            for o in 0..2 {
-                preview_rows[(u * 2 + o) * n_kernel + j] = g[(u, o)];
-            }
-        }
-    }
-    let preview_active = preview_rows
-        .chunks_exact(n_kernel.max(1))
-        .map(|row| row.iter().any(|&g| g != 0.0))
-        .collect();
     let k_e: SMatrix<f64, NU, 2> = solved.k.fixed_columns::<2>(0).into_owned();
     let k_x: SMatrix<f64, NU, NX> = solved.k.fixed_columns::<NX>(2).into_owned();
     let (a, b, c, k_e, k_x) = (
@@ -493,9 +570,7 @@ fn compute_for<
         riccati: row_major(&solved.p),
         k_e,
         k_x,
-        preview,
-        preview_rows,
-        preview_active,
+        kernel: OnceLock::new(),
         window_sums: solved.window_sums,
         servo,
         fast_run,
@@ -612,7 +687,7 @@ mod tests {
             .iter()
             .enumerate()
         {
-            let gj = -g.preview[j * 4]; // G(j+1)[x-input, x-output]
+            let gj = -g.kernel().preview[j * 4]; // G(j+1)[x-input, x-output]
             assert!(
                 close(gj, *printed, 5),
                 "F({}) = {gj}, printed {printed}",
@@ -629,7 +704,7 @@ mod tests {
         let g = PreviewGains::compute(&GeneratorConfig::paper(ModelKind::General)).unwrap();
         assert!(g.residual < 1e-10, "residual {}", g.residual);
         assert!(g.spectral_radius < 1.0);
-        assert_eq!(g.preview.len(), 400 * 4 * 2);
+        assert_eq!(g.kernel().preview.len(), 400 * 4 * 2);
     }
 
     #[test]
@@ -697,7 +772,7 @@ mod tests {
             assert!((500..4000).contains(&n), "{model:?}: {n}");
             let sum = |g: &PreviewGains| {
                 let mut s = vec![0.0; 2 * g.nu];
-                for row in g.preview.chunks_exact(2 * g.nu) {
+                for row in g.kernel().preview.chunks_exact(2 * g.nu) {
                     s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
                 }
                 s
@@ -708,6 +783,36 @@ mod tests {
                 assert!((x - y).abs() <= 1e-12 * scale, "{model:?}: {x} vs {y}");
             }
             assert_eq!(inf.preview_steps(), None);
+        }
+    }
+
+    /// Symmetric weights solve the x half and mirror it; a y weight 1 ulp off forces a
+    /// second solve, which must agree with the mirror to round-off.
+    #[test]
+    fn mirrored_half_equals_a_solved_one() {
+        for model in [ModelKind::TableCart, ModelKind::General] {
+            let config = GeneratorConfig::paper(model);
+            let mirrored = PreviewGains::compute(&config).unwrap();
+            let mut skewed = config.clone();
+            let nu = model.nu();
+            let y_jerk = StateLayout::pair(model.layout().jerk)[1];
+            skewed.r[y_jerk * nu + y_jerk] = f64::from_bits(1e-6_f64.to_bits() + 1);
+            let solved = PreviewGains::compute(&skewed).unwrap();
+            let rel = |a: &[f64], b: &[f64]| {
+                let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                a.iter()
+                    .zip(b)
+                    .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+                    / scale
+            };
+            assert!(
+                rel(&mirrored.riccati, &solved.riccati) < 1e-12,
+                "{model:?} P"
+            );
+            assert!(rel(&mirrored.k_x, &solved.k_x) < 1e-12, "{model:?} K_x");
+            assert!(rel(&mirrored.k_e, &solved.k_e) < 1e-12, "{model:?} K_e");
+            let (a, b) = (&mirrored.kernel().preview, &solved.kernel().preview);
+            assert!(rel(a, b) < 1e-12, "{model:?} G");
         }
     }
 
@@ -738,7 +843,8 @@ mod tests {
             assert!(rel(&split.riccati, &full.riccati) < 1e-9, "{model:?} P");
             assert!(rel(&split.k_x, &full.k_x) < 1e-9, "{model:?} K_x");
             assert!(rel(&split.k_e, &full.k_e) < 1e-9, "{model:?} K_e");
-            assert!(rel(&split.preview, &full.preview) < 1e-9, "{model:?} G");
+            let (gs, gf) = (&split.kernel().preview, &full.kernel().preview);
+            assert!(rel(gs, gf) < 1e-9, "{model:?} G");
             assert!((split.spectral_radius - full.spectral_radius).abs() < 1e-9);
         }
     }

@@ -21,11 +21,20 @@ use nalgebra::{SMatrix, SVector};
 use super::layout::MAX_NU;
 use crate::lqr::GeometricPreview;
 
-/// Preview sums of a whole reference; implemented for each recursion shape.
+/// The preview gains in geometric form for each recursion shape: the sums of a whole
+/// reference, and the explicit gains of the direct kernel.
 pub trait WindowSums: Debug + Send + Sync {
     /// Writes f(k), (nu,) into `out[k][..nu]` for k = 0 … N−1, where N = `out.len()` and
     /// `reference[o]` is channel o of p̃ = p_d − d, (N,) [m], held past its end.
     fn sums(&self, reference: [&[f64]; 2], out: &mut [[f64; MAX_NU]]);
+
+    /// G(1..=n), (n, nu, 2) row-major, for the direct kernel; for an infinite preview G(n)
+    /// also carries Σ_{j>n} G(j) ([`GeometricPreview::gains`]).
+    fn gains(&self, n: usize, nu: usize) -> Vec<f64>;
+
+    /// The infinite preview's decay horizon, the longest of the blocks'
+    /// ([`GeometricPreview::decay_horizon`]).
+    fn decay_horizon(&self, rho: f64, max_n: usize) -> usize;
 }
 
 /// One recursion: N states, M inputs, NY reference channels.
@@ -56,6 +65,29 @@ impl<const N: usize, const M: usize, const NY: usize, const B: usize> WindowSums
             Some(n_l) => self.run::<true>(reference, n_l, out),
             None => self.run::<false>(reference, 0, out),
         }
+    }
+
+    fn gains(&self, n: usize, nu: usize) -> Vec<f64> {
+        let mut out = vec![0.0; n * nu * 2];
+        for block in &self.blocks {
+            let gains = block.geo.gains(n, self.horizon.is_none());
+            for (j, g) in gains.iter().enumerate() {
+                for (i, &u) in block.inputs.iter().enumerate() {
+                    for (o, &channel) in block.channels.iter().enumerate() {
+                        out[(j * nu + u) * 2 + channel] = g[(i, o)];
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn decay_horizon(&self, rho: f64, max_n: usize) -> usize {
+        self.blocks
+            .iter()
+            .map(|b| b.geo.decay_horizon(rho, max_n))
+            .max()
+            .unwrap_or(1)
     }
 }
 

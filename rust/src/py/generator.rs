@@ -99,11 +99,8 @@ impl PyGains {
     /// where the rest of the sequence falls below 2⁻⁵⁶ of the whole, and G(n) carries that rest.
     #[getter]
     fn preview<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        array(
-            py,
-            &self.gains.preview,
-            &[self.gains.kernel_steps(), self.gains.nu, 2],
-        )
+        let kernel = self.gains.kernel();
+        array(py, &kernel.preview, &[kernel.steps, self.gains.nu, 2])
     }
     /// Pattern system matrix A, (nx, nx).
     #[getter]
