@@ -240,13 +240,9 @@ impl OnlineState {
             )));
         };
         let mut preview = [0.0; MAX_NU];
-        let window = self.queue.window(gains.kernel_steps())?;
-        preview_sum(
-            &gains.preview_rows,
-            &gains.preview_active,
-            window,
-            &mut preview[..nu],
-        );
+        let kernel = gains.kernel();
+        let window = self.queue.window(kernel.steps)?;
+        preview_sum(&kernel.rows, &kernel.active, window, &mut preview[..nu]);
         let sample = self.advance(gains, zmp_ref, zmp_offset, measured_zmp, &preview)?;
         self.queue.pop();
         Ok(sample)
@@ -321,8 +317,8 @@ pub struct Trajectory {
     pub zmp: Vec<f64>,
     /// Reference p_d(k), (N, 2) [m].
     pub zmp_ref: Vec<f64>,
-    /// Known offset d(k), (N, 2) [m].
-    pub zmp_offset: Vec<f64>,
+    /// Known offset d(k), (N, 2) [m]; `None` when none was given (d = 0).
+    pub zmp_offset: Option<Vec<f64>>,
     /// Error sum after sample k, (N, 2) [m].
     pub error_sum: Vec<f64>,
     /// Input u(k), (N, nu).
@@ -366,16 +362,11 @@ pub fn preview_sums_direct(
 ) -> Result<Vec<[f64; MAX_NU]>> {
     let mut online = OnlineState::new(gains);
     online.push(zmp_ref, zmp_offset)?;
-    let n_l = gains.kernel_steps();
+    let kernel = gains.kernel();
     let mut out = vec![[0.0; MAX_NU]; zmp_ref.len()];
     for sums in &mut out {
-        let window = online.queue.window(n_l)?;
-        preview_sum(
-            &gains.preview_rows,
-            &gains.preview_active,
-            window,
-            &mut sums[..gains.nu],
-        );
+        let window = online.queue.window(kernel.steps)?;
+        preview_sum(&kernel.rows, &kernel.active, window, &mut sums[..gains.nu]);
         online.queue.pop();
     }
     Ok(out)
@@ -409,7 +400,7 @@ pub fn run(
     zmp_ref: &[[f64; 2]],
     zmp_offset: Option<&[[f64; 2]]>,
 ) -> Result<Trajectory> {
-    run_with(gains, zmp_ref, zmp_offset, true)
+    run_with(gains, zmp_ref, zmp_offset, Some(RUN_CHUNK))
 }
 
 /// [`run`] in portable code only (no AVX2 path): the oracle of the fast path's tests, and
@@ -419,14 +410,16 @@ pub fn run_portable(
     zmp_ref: &[[f64; 2]],
     zmp_offset: Option<&[[f64; 2]]>,
 ) -> Result<Trajectory> {
-    run_with(gains, zmp_ref, zmp_offset, false)
+    run_with(gains, zmp_ref, zmp_offset, None)
 }
 
+/// [`run`] on the fast path in chunks of `fast_chunk` samples when the CPU has it
+/// (`None`: portable).
 fn run_with(
     gains: &PreviewGains,
     zmp_ref: &[[f64; 2]],
     zmp_offset: Option<&[[f64; 2]]>,
-    fast: bool,
+    fast_chunk: Option<usize>,
 ) -> Result<Trajectory> {
     let n = zmp_ref.len();
     if n == 0 {
@@ -436,37 +429,55 @@ fn run_with(
     let (nx, nu) = (gains.nx, gains.nu);
     let mut x0 = [0.0; MAX_NX];
     x0[..2].copy_from_slice(&zmp_ref[0]);
-    let flat = |rows: &[[f64; 2]]| rows.iter().flatten().copied().collect::<Vec<f64>>();
-    let mut traj = Trajectory {
+    let (mut state, mut zmp, mut error_sum, mut input) = (
+        Vec::with_capacity(n * nx),
+        Vec::with_capacity(2 * n),
+        Vec::with_capacity(2 * n),
+        Vec::with_capacity(n * nu),
+    );
+    let buffers = RunBuffers {
+        state: &mut state.spare_capacity_mut()[..n * nx],
+        zmp: &mut zmp.spare_capacity_mut()[..2 * n],
+        error_sum: &mut error_sum.spare_capacity_mut()[..2 * n],
+        input: &mut input.spare_capacity_mut()[..n * nu],
+    };
+    let fast = gains.fast_run.as_ref().filter(|f| f.available());
+    let finite = match (fast, fast_chunk) {
+        (Some(fast), Some(chunk)) => fast.run(chunk, x0, zmp_ref, zmp_offset, buffers),
+        _ => {
+            let previews = preview_sums(gains, zmp_ref, zmp_offset)?;
+            gains.servo.run(x0, &previews, zmp_ref, zmp_offset, buffers)
+        }
+    };
+    // SAFETY: both runs wrote every entry of the four buffers (the contract of the unsafe
+    // traits `Servo` and `FastRun`), which are the first n · width entries of the capacity.
+    unsafe {
+        state.set_len(n * nx);
+        zmp.set_len(2 * n);
+        error_sum.set_len(2 * n);
+        input.set_len(n * nu);
+    }
+    if !finite {
+        // The first non-finite X(k+1): row k + 1 of the states, or the state after the end.
+        let first = state
+            .chunks_exact(nx)
+            .skip(1)
+            .position(|r| r.iter().any(|v| !v.is_finite()));
+        return Err(diverged(first.unwrap_or(n - 1)));
+    }
+    Ok(Trajectory {
         len: n,
         layout: gains.layout,
         nx,
         nu,
         dt: gains.config.dt,
-        state: vec![0.0; n * nx],
-        zmp: vec![0.0; 2 * n],
-        zmp_ref: flat(zmp_ref),
-        zmp_offset: zmp_offset.map_or_else(|| vec![0.0; 2 * n], flat),
-        error_sum: vec![0.0; 2 * n],
-        input: vec![0.0; n * nu],
-    };
-    let buffers = RunBuffers {
-        state: &mut traj.state,
-        zmp: &mut traj.zmp,
-        error_sum: &mut traj.error_sum,
-        input: &mut traj.input,
-    };
-    let diverged_at = match gains.fast_run.as_ref().filter(|f| fast && f.available()) {
-        Some(fast) => fast.run(RUN_CHUNK, x0, zmp_ref, zmp_offset, buffers),
-        None => {
-            let previews = preview_sums(gains, zmp_ref, zmp_offset)?;
-            gains.servo.run(x0, &previews, zmp_ref, zmp_offset, buffers)
-        }
-    };
-    match diverged_at {
-        Some(k) => Err(diverged(k)),
-        None => Ok(traj),
-    }
+        state,
+        zmp,
+        zmp_ref: zmp_ref.as_flattened().to_vec(),
+        zmp_offset: zmp_offset.map(|d| d.as_flattened().to_vec()),
+        error_sum,
+        input,
+    })
 }
 
 /// A configured generator for Rust callers: shared gains plus one online state.
@@ -603,7 +614,7 @@ mod tests {
         for model in [ModelKind::TableCart, ModelKind::General] {
             for n_l in [Some(400), None] {
                 let g = gains(model, n_l);
-                let Some(fast) = g.fast_run.as_ref().filter(|f| f.available()) else {
+                if !g.fast_run.as_ref().is_some_and(|f| f.available()) {
                     eprintln!("no AVX2 + FMA here: the portable path is the only one");
                     return;
                 };
@@ -612,16 +623,7 @@ mod tests {
                     let a = run(&g, &reference, d).unwrap();
                     assert_round_off(&a, &run_portable(&g, &reference, d).unwrap(), &what);
                     for chunk in [1, 7, 5000, 9999] {
-                        let mut b = a.clone();
-                        let out = RunBuffers {
-                            state: &mut b.state,
-                            zmp: &mut b.zmp,
-                            error_sum: &mut b.error_sum,
-                            input: &mut b.input,
-                        };
-                        let mut x0 = [0.0; MAX_NX];
-                        x0[..2].copy_from_slice(&reference[0]);
-                        assert_eq!(fast.run(chunk, x0, &reference, d, out), None);
+                        let b = run_with(&g, &reference, d, Some(chunk)).unwrap();
                         assert_eq!(a, b, "{what}: chunk {chunk}");
                     }
                 }

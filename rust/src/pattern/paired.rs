@@ -20,6 +20,7 @@
 //! u(k) = −f(k) − K_e e(k+1) − K_x X(k) — the equations of [`super::servo`], rearranged.
 
 use std::arch::x86_64::*;
+use std::mem::MaybeUninit;
 
 use nalgebra::SMatrix;
 
@@ -72,10 +73,11 @@ pub struct AxisHalf<'a, const N: usize, const NS: usize, const MB: usize> {
     pub servo: &'a super::servo::Block<NS, MB, 1>,
 }
 
-/// Interleaves a pair of per-axis vectors (x, y) of length N into N/2 lane groups.
-fn interleave<const N: usize, const R: usize>(v: [&[f64]; 2]) -> [Lanes; R] {
+/// The lane groups of a per-axis vector of `len` entries, entry i of axis a being `f(a, i)`
+/// (zero past `len`): group r holds entries 2r and 2r + 1 of both axes.
+fn lanes_of<const R: usize>(len: usize, f: impl Fn(usize, usize) -> f64) -> [Lanes; R] {
     std::array::from_fn(|r| {
-        let at = |i: usize, a: usize| v[a].get(i).copied().unwrap_or(0.0);
+        let at = |i: usize, a: usize| if i < len { f(a, i) } else { 0.0 };
         [
             at(2 * r, 0),
             at(2 * r, 1),
@@ -85,15 +87,9 @@ fn interleave<const N: usize, const R: usize>(v: [&[f64]; 2]) -> [Lanes; R] {
     })
 }
 
-/// Interleaves the first two entries of a pair of short vectors (x, y) into one lane group,
-/// zero-padded.
-fn lanes(v: [&[f64]; 2]) -> Lanes {
-    let at = |i: usize, a: usize| v[a].get(i).copied().unwrap_or(0.0);
-    [at(0, 0), at(0, 1), at(1, 0), at(1, 1)]
-}
-
-fn col<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>, j: usize) -> Vec<f64> {
-    m.column(j).iter().copied().collect()
+/// One lane group: entries 0 and 1 of both axes.
+fn lanes(len: usize, f: impl Fn(usize, usize) -> f64) -> Lanes {
+    lanes_of::<1>(len, f)[0]
 }
 
 impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
@@ -109,16 +105,12 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
         let [hx, hy] = &halves;
         let geo = [hx.geo, hy.geo];
         // Recursion data.
-        let m_cols = std::array::from_fn(|j| {
-            let (cx, cy) = (col(&geo[0].m, j), col(&geo[1].m, j));
-            interleave::<N, R>([&cx, &cy])
-        });
-        let vec_of = |f: &dyn Fn(usize) -> Vec<f64>| interleave::<N, R>([&f(0), &f(1)]);
-        let x1 = vec_of(&|a| col(&geo[a].x1, 0));
-        let leaving = vec_of(&|a| col(&geo[a].leaving, 0));
-        let hold = vec_of(&|a| col(&geo[a].hold, 0));
-        let l_cols = std::array::from_fn(|j| lanes([&col(&geo[0].l, j), &col(&geo[1].l, j)]));
-        let g1 = lanes([&col(&geo[0].g1, 0), &col(&geo[1].g1, 0)]);
+        let m_cols = std::array::from_fn(|j| lanes_of(N, |a, i| geo[a].m[(i, j)]));
+        let x1 = lanes_of(N, |a, i| geo[a].x1[i]);
+        let leaving = lanes_of(N, |a, i| geo[a].leaving[i]);
+        let hold = lanes_of(N, |a, i| geo[a].hold[i]);
+        let l_cols = std::array::from_fn(|j| lanes(MB, |a, i| geo[a].l[(i, j)]));
+        let g1 = lanes(MB, |a, i| geo[a].g1[i]);
         // Servo in closed-loop form over z = [e; X_b].
         let blocks = [hx.servo, hy.servo];
         let phi = |a: usize| -> SMatrix<f64, N, N> {
@@ -135,37 +127,25 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
             }
             m
         };
-        let (phi_x, phi_y) = (phi(0), phi(1));
-        let phi_cols =
-            std::array::from_fn(|j| interleave::<N, R>([&col(&phi_x, j), &col(&phi_y, j)]));
-        let gp = vec_of(&|a| {
-            let mut v = vec![1.0];
-            v.extend(blocks[a].b_ke.iter().map(|x| -x));
-            v
+        let phis = [phi(0), phi(1)];
+        let phi_cols = std::array::from_fn(|j| lanes_of(N, |a, i| phis[a][(i, j)]));
+        // Γ_p = [1; −B K_e], Γ_f = [0; −B].
+        let gp = lanes_of(N, |a, i| if i == 0 { 1.0 } else { -blocks[a].b_ke[i - 1] });
+        let gf_cols = std::array::from_fn(|m| {
+            lanes_of(N, |a, i| if i > 0 { -blocks[a].b[(i - 1, m)] } else { 0.0 })
         });
-        let gf_cols = std::array::from_fn(|i| {
-            vec_of(&|a| {
-                let mut v = vec![0.0];
-                v.extend(blocks[a].b.column(i).iter().map(|x| -x));
-                v
-            })
-        });
-        let over_z = |j: usize, m: [&dyn Fn(usize) -> Vec<f64>; 2]| -> Lanes {
+        // Over z the error sum (entry 0) has no C or K_x column.
+        let over_z = |j: usize, f: &dyn Fn(usize, usize) -> f64, len: usize| -> Lanes {
             if j == 0 {
-                return [0.0; 4];
+                [0.0; 4]
+            } else {
+                lanes(len, f)
             }
-            lanes([&m[0](j - 1), &m[1](j - 1)])
         };
-        let c_cols = std::array::from_fn(|j| {
-            over_z(
-                j,
-                [&|s| vec![hx.servo.c[(0, s)]], &|s| vec![hy.servo.c[(0, s)]]],
-            )
-        });
-        let kx_cols = std::array::from_fn(|j| {
-            over_z(j, [&|s| col(&hx.servo.k_x, s), &|s| col(&hy.servo.k_x, s)])
-        });
-        let ke = lanes([&col(&hx.servo.k_e, 0), &col(&hy.servo.k_e, 0)]);
+        let c_cols = std::array::from_fn(|j| over_z(j, &|a, _| blocks[a].c[j.max(1) - 1], 1));
+        let kx_cols =
+            std::array::from_fn(|j| over_z(j, &|a, i| blocks[a].k_x[(i, j.max(1) - 1)], MB));
+        let ke = lanes(MB, |a, i| blocks[a].k_e[i]);
         let state_index = std::array::from_fn(|j| {
             if j == 0 {
                 [0, 0]
@@ -219,7 +199,11 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
     }
 }
 
-impl<const N: usize, const MB: usize, const R: usize> FastRun for Paired<N, MB, R> {
+// SAFETY: `run` writes every entry: per sample the state row by one 128-bit and R − 1
+// 256-bit stores (2 + 4(R − 1) = 2N − 2 = nx entries, checked in `forward_with`), the ZMP and
+// error-sum rows by one 128-bit store each and the input row by one store of nu = 2 MB
+// entries; the chunks cover every sample.
+unsafe impl<const N: usize, const MB: usize, const R: usize> FastRun for Paired<N, MB, R> {
     fn available(&self) -> bool {
         std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
     }
@@ -231,7 +215,7 @@ impl<const N: usize, const MB: usize, const R: usize> FastRun for Paired<N, MB, 
         zmp_ref: &[[f64; 2]],
         zmp_offset: Option<&[[f64; 2]]>,
         out: RunBuffers<'_>,
-    ) -> Option<usize> {
+    ) -> bool {
         assert!(
             self.available(),
             "the AVX2 + FMA batch run needs a CPU that has them"
@@ -269,7 +253,7 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
         state: [f64; MAX_NX],
         src: &Source<'_>,
         mut out: RunBuffers<'_>,
-    ) -> Option<usize> {
+    ) -> bool {
         let n = src.zmp_ref.len();
         let chunks = n.div_ceil(chunk);
         // checkpoints[c] = h(c · chunk), the state entering chunk c − 1 from above.
@@ -282,29 +266,33 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
                 checkpoints[c] = h;
             }
         }
-        let mut sums = vec![[0.0; 4]; chunk.min(n)];
+        // Written in full by `backward` before `forward` reads it.
+        let mut sums: Vec<Lanes> = Vec::with_capacity(chunk.min(n));
         let mut z = self.initial(state);
-        let mut probe = _mm256_setzero_pd();
         for c in 0..chunks {
             let (lo, hi) = (c * chunk, ((c + 1) * chunk).min(n));
             let above = checkpoints.get(c + 1).copied().flatten();
-            self.backward(src, lo, hi, above, Some(&mut sums[..hi - lo]));
-            self.forward(&mut z, &mut probe, src, lo, &sums[..hi - lo], &mut out);
+            sums.clear();
+            self.backward(
+                src,
+                lo,
+                hi,
+                above,
+                Some(&mut sums.spare_capacity_mut()[..hi - lo]),
+            );
+            // SAFETY: `backward` with sums wrote f(k) for every k in lo..hi, entry k − lo.
+            unsafe { sums.set_len(hi - lo) };
+            self.forward(&mut z, src, lo, &sums, &mut out);
         }
+        // A non-finite entry of z spreads to every entry of its block within one step (Φ z
+        // multiplies every column, and 0·∞ is NaN) and stays: the final z tells.
         let mut lanes = [0.0; 4];
+        let mut probe = _mm256_setzero_pd();
+        for zr in &z {
+            probe = _mm256_add_pd(probe, _mm256_mul_pd(_mm256_setzero_pd(), *zr));
+        }
         st(&mut lanes, probe);
-        if lanes.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        let (nx, _) = self.dims;
-        let rows = out.state.chunks_exact(nx).skip(1);
-        if let Some(k) = rows
-            .into_iter()
-            .position(|r| r.iter().any(|v| !v.is_finite()))
-        {
-            return Some(k);
-        }
-        Some(n - 1)
+        lanes.iter().all(|v| v.is_finite())
     }
 
     /// z(0) = [e = 0; X_b(0)] for both axes, interleaved.
@@ -334,7 +322,7 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
         lo: usize,
         hi: usize,
         above: Option<[__m256d; R]>,
-        sums: Option<&mut [Lanes]>,
+        sums: Option<&mut [MaybeUninit<Lanes>]>,
     ) -> [__m256d; R] {
         match (src.zmp_offset, sums) {
             (None, None) => self.backward_with::<false, false>(src, lo, hi, above, &mut []),
@@ -353,7 +341,7 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
         lo: usize,
         hi: usize,
         above: Option<[__m256d; R]>,
-        sums: &mut [Lanes],
+        sums: &mut [MaybeUninit<Lanes>],
     ) -> [__m256d; R] {
         let n = src.zmp_ref.len();
         assert!(lo < hi && hi <= n && (!EMIT || sums.len() == hi - lo));
@@ -366,11 +354,12 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
             let i = i.min(last);
             // SAFETY: i ≤ last < n, and both arrays hold n (x, y) pairs.
             unsafe {
-                let mut v = _mm_loadu_pd(p.add(2 * i));
                 if OFFSET {
-                    v = _mm_sub_pd(v, _mm_loadu_pd(d.add(2 * i)));
+                    let v = _mm_sub_pd(_mm_loadu_pd(p.add(2 * i)), _mm_loadu_pd(d.add(2 * i)));
+                    _mm256_set_m128d(v, v)
+                } else {
+                    _mm256_broadcast_pd(&*(p.add(2 * i) as *const __m128d))
                 }
-                _mm256_set_m128d(v, v)
             }
         };
         let (m, x1, lv) = (&self.m_cols, ld_r(&self.x1), ld_r(&self.leaving));
@@ -379,11 +368,19 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
         let n_l = self.horizon.unwrap_or(0);
         let leave = self.horizon.is_some();
         let out = sums.as_mut_ptr();
-        let emit = |h: &[__m256d; R], k: usize| {
+        // The broadcast pairs of h: used for f(k) and again for h(k − 1).
+        let broadcast = |h: &[__m256d; R]| -> [__m256d; N] {
+            let mut hb = [_mm256_setzero_pd(); N];
+            for (j, b) in hb.iter_mut().enumerate() {
+                *b = pair(h, j);
+            }
+            hb
+        };
+        let emit = |hb: &[__m256d; N], k: usize| {
             if EMIT {
                 let mut f = _mm256_mul_pd(g1, q(k + 1));
-                for (j, lj) in l.iter().enumerate() {
-                    f = _mm256_fmadd_pd(ld(lj), pair(h, j), f);
+                for (lj, hbj) in l.iter().zip(hb) {
+                    f = _mm256_fmadd_pd(ld(lj), *hbj, f);
                 }
                 // SAFETY: lo ≤ k < hi and `sums` holds hi − lo entries (asserted).
                 unsafe { _mm256_storeu_pd(out.add(k - lo) as *mut f64, f) };
@@ -398,15 +395,12 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
                 for r in 0..R {
                     h[r] = _mm256_mul_pd(hold[r], q_last);
                 }
-                emit(&h, last);
+                emit(&broadcast(&h), last);
                 (h, last)
             }
         };
+        let mut hb = broadcast(&h);
         for k in (lo..top).rev() {
-            let mut hb = [_mm256_setzero_pd(); N];
-            for (j, b) in hb.iter_mut().enumerate() {
-                *b = pair(&h, j);
-            }
             let q2 = q(k + 2);
             let ql = if leave { q(k + n_l + 1) } else { q2 };
             let mut next = [_mm256_setzero_pd(); R];
@@ -426,27 +420,27 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
                 next[r] = _mm256_add_pd(even, odd);
             }
             h = next;
-            emit(&h, k);
+            hb = broadcast(&h);
+            emit(&hb, k);
         }
         h
     }
 
     /// The servo over samples lo..lo + sums.len() from z = [e; X_b] (updated in place),
-    /// writing their output rows; `probe` accumulates every z(k+1) (non-finite if any is).
+    /// writing their output rows.
     #[target_feature(enable = "avx2,fma")]
     fn forward(
         &self,
         z: &mut [__m256d; R],
-        probe: &mut __m256d,
         src: &Source<'_>,
         lo: usize,
         sums: &[Lanes],
         out: &mut RunBuffers<'_>,
     ) {
         if src.zmp_offset.is_some() {
-            self.forward_with::<true>(z, probe, src, lo, sums, out)
+            self.forward_with::<true>(z, src, lo, sums, out)
         } else {
-            self.forward_with::<false>(z, probe, src, lo, sums, out)
+            self.forward_with::<false>(z, src, lo, sums, out)
         }
     }
 
@@ -455,7 +449,6 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
     fn forward_with<const OFFSET: bool>(
         &self,
         z: &mut [__m256d; R],
-        probe: &mut __m256d,
         src: &Source<'_>,
         lo: usize,
         sums: &[Lanes],
@@ -476,10 +469,10 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
         let state_order: [__m256i; R] = std::array::from_fn(|r| ldi(&self.state_order[r]));
         let input_order = ldi(&self.input_order);
         let (xs, zs, es, us) = (
-            out.state.as_mut_ptr(),
-            out.zmp.as_mut_ptr(),
-            out.error_sum.as_mut_ptr(),
-            out.input.as_mut_ptr(),
+            out.state.as_mut_ptr() as *mut f64,
+            out.zmp.as_mut_ptr() as *mut f64,
+            out.error_sum.as_mut_ptr() as *mut f64,
+            out.input.as_mut_ptr() as *mut f64,
         );
         for (k, sum) in (lo..hi).zip(sums) {
             // SAFETY: k < n; every pointer below stays inside its buffer (asserted sizes).
@@ -526,7 +519,7 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
                     kx = _mm256_fmadd_pd(ld(kj), *zbj, kx);
                 }
                 let e_next = next[0];
-                let u = _mm256_sub_pd(_mm256_setzero_pd(), _mm256_fmadd_pd(ke, pair(&next, 0), kx));
+                let u = _mm256_fnmsub_pd(ke, pair(&next, 0), kx);
                 // Rows of sample k: X(k) is z's lanes 2.. in row order, then p, e', u.
                 let row = xs.add(k * nx);
                 let z0 = _mm256_permutevar_pd(z[0], state_order[0]);
@@ -542,9 +535,6 @@ impl<const N: usize, const MB: usize, const R: usize> Paired<N, MB, R> {
                     _mm256_storeu_pd(us.add(k * nu), u);
                 } else {
                     _mm_storeu_pd(us.add(k * nu), _mm256_castpd256_pd128(u));
-                }
-                for nr in &next {
-                    *probe = _mm256_add_pd(*probe, *nr);
                 }
                 *z = next;
             }

@@ -35,6 +35,29 @@ fn check_finite(what: &str, index: usize, v: &[f64; 2]) -> Result<()> {
     }
 }
 
+/// Rejects the first non-finite sample of `rows`, naming it. The common path is one
+/// vectorized multiply-add a value: 0·x is NaN exactly when x is not finite, and NaN
+/// survives the sums.
+fn check_all_finite(what: &str, rows: &[[f64; 2]]) -> Result<()> {
+    let values = rows.as_flattened();
+    let mut acc = [0.0; 8];
+    let mut chunks = values.chunks_exact(8);
+    for chunk in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(chunk) {
+            *a += 0.0 * x;
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
+        *a += 0.0 * x;
+    }
+    if acc.iter().sum::<f64>() == 0.0 {
+        return Ok(());
+    }
+    rows.iter()
+        .enumerate()
+        .try_for_each(|(i, v)| check_finite(what, i, v))
+}
+
 impl PreviewQueue {
     /// An empty queue.
     pub fn new() -> Self {
@@ -70,14 +93,9 @@ impl PreviewQueue {
                     reference.len()
                 ));
             }
-            for (i, v) in d.iter().enumerate() {
-                check_finite("zmp_offset", i, v)?;
-            }
+            check_all_finite("zmp_offset", d)?;
         }
-        for (i, v) in reference.iter().enumerate() {
-            check_finite("zmp_ref", i, v)?;
-        }
-        Ok(())
+        check_all_finite("zmp_ref", reference)
     }
 
     /// Writes samples starting `ahead` samples after the current one, overwriting what is

@@ -12,6 +12,7 @@
 //! only in how f was summed (direct kernel vs backward recursion).
 
 use std::fmt::Debug;
+use std::mem::MaybeUninit;
 
 use nalgebra::{SMatrix, SVector};
 
@@ -41,28 +42,33 @@ pub struct TickOut {
     pub input: [f64; MAX_NU],
 }
 
-/// Output buffers of a batch run, row-major, N rows each.
+/// Output buffers of a batch run, row-major, N rows each, not yet initialized: a run writes
+/// every entry once (no zero fill first).
 #[derive(Debug)]
 pub struct RunBuffers<'a> {
     /// X(k), (N, nx).
-    pub state: &'a mut [f64],
+    pub state: &'a mut [MaybeUninit<f64>],
     /// C X(k) + d(k), (N, 2) [m].
-    pub zmp: &'a mut [f64],
+    pub zmp: &'a mut [MaybeUninit<f64>],
     /// Error sum after sample k, (N, 2) [m].
-    pub error_sum: &'a mut [f64],
+    pub error_sum: &'a mut [MaybeUninit<f64>],
     /// u(k), (N, nu).
-    pub input: &'a mut [f64],
+    pub input: &'a mut [MaybeUninit<f64>],
 }
 
 /// The servo's state update for a model and weights; implemented per block shape.
-pub trait Servo: Debug + Send + Sync {
+///
+/// # Safety
+/// [`Servo::run`] must write every entry of every buffer it is given (the caller then treats
+/// them as initialized).
+pub unsafe trait Servo: Debug + Send + Sync {
     /// One sample: reads X(k) from `state` (nx entries) and the error sum from `error_sum`,
     /// writes X(k+1) and the new error sum there; returns p(k), the feedback ZMP and u(k).
     fn advance(&self, state: &mut [f64; MAX_NX], error_sum: &mut [f64; 2], tick: &Tick) -> TickOut;
 
     /// Runs N = `preview.len()` samples from `state`, error sum 0, without measured ZMP;
-    /// `zmp_ref` and `zmp_offset` (N, 2) [m]. Returns the first k whose X(k+1) is not
-    /// finite, if any (the buffers are then filled past it with non-finite values).
+    /// `zmp_ref` and `zmp_offset` (N, 2) [m]; writes every entry of `out`. Returns whether
+    /// every X(k+1) stayed finite.
     fn run(
         &self,
         state: [f64; MAX_NX],
@@ -70,12 +76,15 @@ pub trait Servo: Debug + Send + Sync {
         zmp_ref: &[[f64; 2]],
         zmp_offset: Option<&[[f64; 2]]>,
         out: RunBuffers<'_>,
-    ) -> Option<usize>;
+    ) -> bool;
 }
 
 /// A batch run specialized for some CPUs (`paired`: AVX2 + FMA), with the contract of
 /// [`Servo::run`] plus the preview sums (it does the whole run).
-pub trait FastRun: Debug + Send + Sync {
+///
+/// # Safety
+/// [`FastRun::run`] must write every entry of every buffer it is given.
+pub unsafe trait FastRun: Debug + Send + Sync {
     /// True when this machine can run it.
     fn available(&self) -> bool;
 
@@ -89,7 +98,7 @@ pub trait FastRun: Debug + Send + Sync {
         zmp_ref: &[[f64; 2]],
         zmp_offset: Option<&[[f64; 2]]>,
         out: RunBuffers<'_>,
-    ) -> Option<usize>;
+    ) -> bool;
 }
 
 /// Samples per chunk of a [`FastRun`]: its preview sums (32 B a sample) stay in L1/L2.
@@ -168,7 +177,10 @@ pub struct Blocks<const NS: usize, const MB: usize, const NY: usize, const B: us
     pub dims: (usize, usize),
 }
 
-impl<const NS: usize, const MB: usize, const NY: usize, const B: usize> Servo
+// SAFETY: `run` writes every entry: the blocks partition the states, inputs and ZMP axes
+// (the axis split, or one block holding everything), and each sample writes all of its
+// block's entries of its four rows.
+unsafe impl<const NS: usize, const MB: usize, const NY: usize, const B: usize> Servo
     for Blocks<NS, MB, NY, B>
 {
     fn advance(&self, state: &mut [f64; MAX_NX], error_sum: &mut [f64; 2], tick: &Tick) -> TickOut {
@@ -211,7 +223,7 @@ impl<const NS: usize, const MB: usize, const NY: usize, const B: usize> Servo
         zmp_ref: &[[f64; 2]],
         zmp_offset: Option<&[[f64; 2]]>,
         out: RunBuffers<'_>,
-    ) -> Option<usize> {
+    ) -> bool {
         let (nx, nu) = self.dims;
         let n = preview.len();
         assert!(zmp_ref.len() == n && zmp_offset.is_none_or(|d| d.len() == n));
@@ -237,36 +249,23 @@ impl<const NS: usize, const MB: usize, const NY: usize, const B: usize> Servo
                 let mut e_next = e[b];
                 for (o, &axis) in blk.axes.iter().enumerate() {
                     let zmp = cx[o] + d[axis];
-                    zmp_row[axis] = zmp;
+                    zmp_row[axis].write(zmp);
                     e_next[o] += zmp - p_d[axis];
-                    e_row[axis] = e_next[o];
+                    e_row[axis].write(e_next[o]);
                 }
                 let f = SVector::<f64, MB>::from_fn(|i, _| preview[k][blk.inputs[i]]);
                 let (x_next, u) = blk.update(&x[b], &e_next, &f);
                 for (i, &s) in blk.states.iter().enumerate() {
-                    x_row[s] = x[b][i];
+                    x_row[s].write(x[b][i]);
                 }
                 for (i, &a) in blk.inputs.iter().enumerate() {
-                    u_row[a] = u[i];
+                    u_row[a].write(u[i]);
                 }
                 finite_probe += x_next.sum();
                 x[b] = x_next;
                 e[b] = e_next;
             }
         }
-        if finite_probe.is_finite() {
-            return None;
-        }
-        // Find the first non-finite X(k+1): row k+1 of the states, or the final state.
-        let rows = out.state.chunks_exact(nx).skip(1);
-        if let Some(k) = rows
-            .into_iter()
-            .position(|r| r.iter().any(|v| !v.is_finite()))
-        {
-            return Some(k);
-        }
-        x.iter()
-            .any(|xb| xb.iter().any(|v| !v.is_finite()))
-            .then_some(n - 1)
+        finite_probe.is_finite()
     }
 }

@@ -84,7 +84,10 @@ impl PyTrajectory {
     /// Known output offset d, (N, 2) [m].
     #[getter]
     fn zmp_offset<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        array(py, &self.traj.zmp_offset, &[self.traj.len, 2])
+        match &self.traj.zmp_offset {
+            Some(d) => array(py, d, &[self.traj.len, 2]),
+            None => array(py, &vec![0.0; 2 * self.traj.len], &[self.traj.len, 2]),
+        }
     }
     /// ZMP error sum after each sample, (N, 2) [m].
     #[getter]
