@@ -5,8 +5,10 @@ Run: ``python benches/compare_generators.py [--repeats 30] [--out results/bench_
 The workload is the paper's 11 s walk (``gzmp.FootstepPlan()``) at dt = 5 ms (2200 samples),
 general model, N_L = 400, Q_e = I, R = 1e-6 I, λ_H = 10. Rows:
 
-* gzmp: ``Generator.run`` with gains already solved; gains alone timed with the cache busted
-  (λ_H perturbed by 1e-12 relative per call).
+* gzmp: ``Generator.run`` with gains already solved (also with ``preview_steps=None``, the
+  infinite preview); gains alone timed with the cache busted (λ_H perturbed by 1e-12 relative
+  per call); and end to end, a fresh cache-missed generator plus its run — what Drake's
+  ``Plan`` is compared with, since it solves its LQR and builds its trajectory on every call.
 * numpy: the same servo with gzmp's gains. The preview feed-forward Σ_j G(j) p_d(k+j) does not
   depend on the state, so it is computed for all k at once (sliding windows of the padded
   reference contracted with G by one einsum/BLAS call); the state recursion then runs either
@@ -199,14 +201,25 @@ def main() -> None:
         lam = 10.0 * (1.0 + next(bust) * 1e-12)  # new key: the gain cache misses
         _ = gzmp.Generator("general", lambda_h=lam, r=R_U * np.eye(4), **KW).gains
 
+    def gz_e2e() -> None:
+        lam = 10.0 * (1.0 + next(bust) * 1e-12)
+        gzmp.Generator("general", lambda_h=lam, r=R_U * np.eye(4), **KW).run(ref)
+
+    gen_inf = gzmp.Generator(
+        "general", lambda_h=10.0, r=R_U * np.eye(4), **(KW | {"preview_steps": None})
+    )
     t_run = timeit(lambda: gen.run(ref), n)
+    t_inf = timeit(lambda: gen_inf.run(ref), n)
     t_gains = timeit(gz_gains, n)
+    t_e2e = timeit(gz_e2e, n)
 
     def dev(com: F64) -> str:
         return f"{np.abs(com - com_gz).max():.1e} m"
 
     rows: list[list[Any]] = [
         ["gzmp Generator.run", "discrete preview servo (Rust), cached gains", *t_run, "run", "0"],
+        ["gzmp Generator.run, N_L = ∞", "the same, infinite preview", *t_inf, "run",
+         dev(gen_inf.run(ref).com)],
         ["numpy, literal loop", "same servo, gzmp gains; vectorized preview sum", *timeit(
             lambda: run_literal(*mats, ref), n), "run", dev(com_lit)],
         ["numpy, closed-loop form", "same servo, gzmp gains; z ← M z + w", *timeit(
@@ -215,10 +228,11 @@ def main() -> None:
          "gains", "—"],
         ["numpy+scipy gains", "solve_discrete_are + preview recursion", *timeit(
             lambda: scipy_gains(g.a, g.b, g.c, q_x, r, NL), n), "gains", dev(com_sp)],
+        ["gzmp end to end", "new generator (gains, cache missed) + run", *t_e2e, "e2e", "0"],
     ]  # fmt: skip
     d_rows, d_info = drake_rows(ref, n, com_gz)
     rows += d_rows
-    e2e = t_run[0] + t_gains[0]
+    e2e = t_e2e[0]
     base = {"run": t_run[0], "gains": t_gains[0], "e2e": e2e}
 
     lines = [
@@ -237,7 +251,7 @@ def main() -> None:
     notes = [
         f"Walk: {len(ref)} samples, dt = {DT} s, general model, N_L = {NL}; {n} repeats "
         "after one warm-up; ratio = median / median of gzmp's row of the same kind "
-        "(run rows vs Generator.run, gains rows vs gzmp gains, Drake vs gzmp gains + run "
+        "(run rows vs Generator.run, gains rows vs gzmp gains, Drake vs gzmp end to end "
         f"= {e2e:.3f} ms, since Plan solves its LQR and builds the trajectory).",
         f"numpy vs gzmp COM: literal {np.abs(com_lit - com_gz).max():.2e} m, closed-loop "
         f"{np.abs(com_cl - com_gz).max():.2e} m, scipy gains {np.abs(com_sp - com_gz).max():.2e}"

@@ -2,6 +2,8 @@
 //!
 //! * `step/general/N_L=400`: one online tick of the general generator (target ≤ 1 µs).
 //! * `step/table_cart/N_L=320`: one tick of Kajita's classic setting.
+//! * `step/general/N_L=inf`: a tick of the infinite preview (the direct sum runs over the
+//!   decay horizon, ~1,660 samples here).
 //! * `gains/general/N_L=400`: Riccati + preview-gain recursion (target ≤ 100 µs).
 //! * `run/general/11s`: the batch run over an 11 s walk at 5 ms (2,200 samples), N_L = 400
 //!   (target ≤ 60 µs); `run/general/11s/N_L=…` the same for N_L = 100, 400, 1600 and ∞
@@ -26,16 +28,16 @@ fn walk_reference(n: usize, dt: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-fn bench_step(c: &mut Criterion, model: ModelKind, n_l: usize, name: &str) {
+fn bench_step(c: &mut Criterion, model: ModelKind, n_l: Option<usize>, name: &str) {
     let mut config = GeneratorConfig::paper(model);
-    config.preview_steps = Some(n_l);
+    config.preview_steps = n_l;
     let gains = PreviewGains::compute(&config).expect("paper gains");
     let reference = walk_reference(1 << 16, config.dt);
     let mut online = OnlineState::new(&gains);
     online.push(&reference, None).expect("finite reference");
     c.bench_function(name, |b| {
         b.iter(|| {
-            if online.pending() <= n_l + 1 {
+            if online.pending() <= gains.kernel_steps() + 1 {
                 online.reset(None, [0.0; 2], true).expect("reset");
                 online.push(&reference, None).expect("finite reference");
             }
@@ -45,8 +47,14 @@ fn bench_step(c: &mut Criterion, model: ModelKind, n_l: usize, name: &str) {
 }
 
 fn step(c: &mut Criterion) {
-    bench_step(c, ModelKind::General, 400, "step/general/N_L=400");
-    bench_step(c, ModelKind::TableCart, 320, "step/table_cart/N_L=320");
+    bench_step(c, ModelKind::General, Some(400), "step/general/N_L=400");
+    bench_step(
+        c,
+        ModelKind::TableCart,
+        Some(320),
+        "step/table_cart/N_L=320",
+    );
+    bench_step(c, ModelKind::General, None, "step/general/N_L=inf");
 }
 
 fn gains(c: &mut Criterion) {

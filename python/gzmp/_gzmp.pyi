@@ -42,7 +42,9 @@ class Gains:
         """State feedback gain K_x, (nu, nx)."""
     @property
     def preview(self) -> _F64:
-        """Preview gains G(1..N_L), (N_L, nu, 2); G(1) = −K_e."""
+        """Preview gains G(1..n), (n, nu, 2); G(1) = −K_e. n = N_L; for an infinite preview
+        n is where the rest of the sequence falls below 2⁻⁵⁶ of the whole, and G(n) carries
+        that rest (so a reference held from k+n on is previewed exactly)."""
     @property
     def a(self) -> _F64:
         """Pattern system matrix A, (nx, nx)."""
@@ -168,8 +170,11 @@ class Generator:
     Weights: ``q_e`` on the ZMP error (scalar or (2, 2), default I), ``r`` on the input
     increment (scalar or (nu, nu), default 10⁻⁶ I), ``q_x`` on ΔX ((nx, nx); default 0 for
     table-cart and diag{0, 0, λ_H I, 0, 0} for general). ``preview_steps`` defaults to
-    two 1 s walking steps, round(2 s / dt). Gains are solved once per configuration and
-    cached, so building another generator with the same settings is cheap.
+    two 1 s walking steps, round(2 s / dt); ``preview_steps=None`` previews to the end of the
+    reference and beyond (N_L → ∞, the reference held at its last value). Gains are solved
+    once per configuration and cached, so building another generator with the same settings
+    is cheap. ``run`` costs O(N) whatever N_L (a backward recursion of the preview sums);
+    ``step`` sums its window directly.
     """
 
     def __new__(
@@ -178,7 +183,7 @@ class Generator:
         *,
         dt: float = 0.005,
         com_height: float = 0.3,
-        preview_steps: int | None = None,
+        preview_steps: int | None = ...,
         q_e: ArrayLike | None = None,
         r: ArrayLike | None = None,
         gravity: float = 9.81,
@@ -208,8 +213,8 @@ class Generator:
     def lambda_h(self) -> float:
         """λ_H of the general model's shorthand Q_x (ignored when q_x is given)."""
     @property
-    def preview_steps(self) -> int:
-        """Preview horizon N_L [samples]."""
+    def preview_steps(self) -> int | None:
+        """Preview horizon N_L [samples]; None for an infinite preview."""
     @property
     def q_e(self) -> _F64:
         """ZMP-error weight Q_e, (2, 2)."""

@@ -60,8 +60,37 @@ pub struct DareSolution<const N: usize, const M: usize> {
     pub residual: f64,
     /// Doubling steps plus Newton steps taken.
     pub iterations: usize,
-    /// Spectral radius of the closed loop (< 1).
-    pub spectral_radius: f64,
+    /// A proven bound ρ(A − B K) ≤ ‖(A − B K)^m‖∞^{1/m} < 1 for the first power of two m at
+    /// which the norm fell to ½ or below — the stability check, without an eigensolver.
+    pub stability_bound: f64,
+}
+
+impl<const N: usize, const M: usize> DareSolution<N, M> {
+    /// Spectral radius of the closed loop (< 1), from its Schur form (computed on each call).
+    pub fn spectral_radius(&self) -> f64 {
+        spectral_radius(&to_dynamic(&self.closed_loop)).unwrap_or(f64::NAN)
+    }
+}
+
+/// ‖A^m‖∞^{1/m} for the first m = 2^k (k ≤ 60) with ‖A^m‖∞ ≤ ½, an upper bound of ρ(A) that
+/// proves stability (ρ(A) ≤ ‖A^m‖^{1/m} for any norm); `None` when no square gets there.
+/// The margin ½ dwarfs the round-off of the few 6×6 squarings this takes.
+#[inline(always)]
+fn stability_bound<const N: usize>(a: &SMatrix<f64, N, N>) -> Option<f64> {
+    let mut power = *a;
+    let mut m = 1.0_f64;
+    for _ in 0..60 {
+        let norm = power.abs().column_sum().amax(); // max row sum
+        if !norm.is_finite() {
+            return None;
+        }
+        if norm <= 0.5 {
+            return Some(norm.powf(1.0 / m));
+        }
+        power = mul(&power, &power);
+        m *= 2.0;
+    }
+    None
 }
 
 fn is_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
@@ -359,16 +388,25 @@ fn iterate<const N: usize, const M: usize>(
         eval = next;
     }
     let closed_loop = a - mul(b, &eval.k);
-    let rho = spectral_radius(&to_dynamic(&closed_loop)).ok_or(DareError::NotConverged {
-        what: "closed-loop eigenvalues (Schur)",
-        iterations: 10_000,
-        change,
-    })?;
-    if rho.is_nan() || rho >= 1.0 {
-        return Err(DareError::NoStabilizingSolution(format!(
-            "the Riccati solution does not stabilize: closed-loop spectral radius {rho:.12e}"
-        )));
-    }
+    // Stability by a norm of a power; the eigensolver only when that cannot decide.
+    let stability_bound = match stability_bound(&closed_loop) {
+        Some(bound) => bound,
+        None => {
+            let rho =
+                spectral_radius(&to_dynamic(&closed_loop)).ok_or(DareError::NotConverged {
+                    what: "closed-loop eigenvalues (Schur)",
+                    iterations: 10_000,
+                    change,
+                })?;
+            if rho.is_nan() || rho >= 1.0 {
+                return Err(DareError::NoStabilizingSolution(format!(
+                    "the Riccati solution does not stabilize: closed-loop spectral radius \
+                     {rho:.12e}"
+                )));
+            }
+            rho
+        }
+    };
     let residual = eval.residual.norm() / p_norm(&p);
     if residual.is_nan() || residual > options.max_residual {
         return Err(DareError::NotConverged {
@@ -384,7 +422,7 @@ fn iterate<const N: usize, const M: usize>(
         closed_loop,
         residual,
         iterations,
-        spectral_radius: rho,
+        stability_bound,
     })
 }
 
@@ -409,7 +447,8 @@ mod tests {
         let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
         let exact = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
         assert!((sol.p[(0, 0)] - exact).abs() < 1e-12 * exact);
-        assert!(sol.spectral_radius < 1.0);
+        assert!(sol.spectral_radius() < 1.0);
+        assert!(sol.spectral_radius() <= sol.stability_bound && sol.stability_bound < 1.0);
     }
 
     #[test]
@@ -495,7 +534,7 @@ mod tests {
         assert_eq!(plain.p, wide.p);
         assert_eq!(plain.k, wide.k);
         assert_eq!(plain.closed_loop, wide.closed_loop);
-        assert_eq!(plain.spectral_radius, wide.spectral_radius);
+        assert_eq!(plain.stability_bound, wide.stability_bound);
     }
 
     #[test]

@@ -222,9 +222,10 @@ mod tests {
         // Infinite: (I − M) H = X(1), and H is the limit of the finite sums.
         let inf = GeometricPreview::<4, 1, 1>::new(&b, &sol, None).unwrap();
         // The infinite gains' tail, folded into G(n): their sum is the infinite sum.
-        let n = inf.decay_horizon(sol.spectral_radius, 100_000);
+        let rho = sol.spectral_radius();
+        let n = inf.decay_horizon(rho, 100_000);
         assert!(n > 100 && n < 5_000, "horizon {n}");
-        assert!(n as f64 >= decay_horizon_bound(sol.spectral_radius));
+        assert!(n as f64 >= decay_horizon_bound(rho));
         let folded = inf.gains(n, true);
         let total: SMatrix<f64, 1, 1> = folded.iter().sum();
         let exact = inf.g1 + inf.l * inf.hold;

@@ -56,8 +56,10 @@ pub struct PreviewGains {
     pub residual: f64,
     /// Riccati iterations (doubling plus Newton steps).
     pub iterations: usize,
-    /// Spectral radius of the augmented closed loop Ã − B̃K̃.
-    pub spectral_radius: f64,
+    /// A proven upper bound of ρ(Ã − B̃K̃), below 1 (`lqr::DareSolution::stability_bound`).
+    pub stability_bound: f64,
+    /// ρ(Ã − B̃K̃), computed on first use ([`PreviewGains::spectral_radius`]).
+    spectral_radius: OnceLock<f64>,
 }
 
 /// The explicit preview gains of the online step's direct kernel.
@@ -77,10 +79,15 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    fn new(window_sums: &dyn WindowSums, config: &GeneratorConfig, nu: usize, rho: f64) -> Self {
+    fn new(
+        gains: &PreviewGains,
+        window_sums: &dyn WindowSums,
+        config: &GeneratorConfig,
+        nu: usize,
+    ) -> Self {
         let steps = match config.preview_steps {
             Some(n_l) => n_l,
-            None => window_sums.decay_horizon(rho, MAX_PREVIEW_STEPS),
+            None => window_sums.decay_horizon(gains.spectral_radius(), MAX_PREVIEW_STEPS),
         };
         let preview = window_sums.gains(steps, nu);
         // Kernel layout: input a, output channel o, horizon j at [(a * 2 + o) * n + j].
@@ -112,14 +119,16 @@ impl PreviewGains {
     /// The direct kernel's explicit gains, computed on the first call (O(N_L); `run` never
     /// needs them, `step` and `Gains.preview` do).
     pub fn kernel(&self) -> &Kernel {
-        self.kernel.get_or_init(|| {
-            Kernel::new(
-                &*self.window_sums,
-                &self.config,
-                self.nu,
-                self.spectral_radius,
-            )
-        })
+        self.kernel
+            .get_or_init(|| Kernel::new(self, &*self.window_sums, &self.config, self.nu))
+    }
+
+    /// Spectral radius of the augmented closed loop Ã − B̃K̃ (< 1), from its Schur form on
+    /// the first call; the Riccati solve proved it below 1 without it ([`Self::stability_bound`]).
+    pub fn spectral_radius(&self) -> f64 {
+        *self
+            .spectral_radius
+            .get_or_init(|| self.window_sums.spectral_radius())
     }
 
     /// Samples the direct kernel of `step` reads: N_L, or the decay horizon of an infinite
@@ -185,7 +194,7 @@ struct Solved<const NA: usize, const NU: usize, const NG: usize, const MG: usize
     window_sums: Arc<dyn WindowSums>,
     residual: f64,
     iterations: usize,
-    spectral_radius: f64,
+    stability_bound: f64,
 }
 
 /// The geometric form of one (sub)problem's gains for `horizon`.
@@ -203,9 +212,13 @@ fn singular_loop() -> DareError {
 
 /// Refuses an infinite preview whose gains cannot decay to round-off within
 /// [`MAX_PREVIEW_STEPS`] samples (the online step could not sum them); `run` alone would not
-/// mind, but a generator must be able to step.
-fn check_decay(horizon: Option<usize>, rho: f64) -> Result<()> {
-    if horizon.is_none() && decay_horizon_bound(rho) >= MAX_PREVIEW_STEPS as f64 {
+/// mind, but a generator must be able to step. `rho` is asked only for an infinite preview.
+fn check_decay(horizon: Option<usize>, rho: impl FnOnce() -> f64) -> Result<()> {
+    if horizon.is_some() {
+        return Ok(());
+    }
+    let rho = rho();
+    if decay_horizon_bound(rho) >= MAX_PREVIEW_STEPS as f64 {
         return Err(crate::invalid!(
             "preview_steps = None (infinite preview): the preview gains decay too slowly \
              (closed-loop spectral radius {rho:.9}) for the online step to sum them within \
@@ -374,11 +387,16 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
             problems.push((ag, bg, qg, rg));
             halves.push((bg, sol));
         }
-        let spectral_radius = halves
+        let stability_bound = halves
             .iter()
-            .map(|h| h.1.spectral_radius)
+            .map(|h| h.1.stability_bound)
             .fold(0.0, f64::max);
-        check_decay(horizon, spectral_radius)?;
+        check_decay(horizon, || {
+            halves[0]
+                .1
+                .spectral_radius()
+                .max(halves[1].1.spectral_radius())
+        })?;
         let mut p = SMatrix::<f64, NA, NA>::zeros();
         let mut k = SMatrix::<f64, NU, NA>::zeros();
         let mut blocks: Vec<recursion::Block<NG, MG, 1>> = Vec::with_capacity(2);
@@ -424,7 +442,7 @@ impl<const NG: usize, const MG: usize> AxisSplit<NG, MG> {
             window_sums: Arc::new(recursion::Blocks { blocks, horizon }),
             residual,
             iterations,
-            spectral_radius,
+            stability_bound,
         })
     }
 }
@@ -446,7 +464,7 @@ fn solve_full<const NA: usize, const NU: usize, const NG: usize, const MG: usize
     let identity: [usize; NA] = std::array::from_fn(|i| i);
     let sol = solve_dare(a, b, q, r, options)
         .map_err(|e| e.remap(&identity, &layout.augmented_state_names()))?;
-    check_decay(horizon, sol.spectral_radius)?;
+    check_decay(horizon, || sol.spectral_radius())?;
     let block = recursion::Block {
         geo: geometric::<NA, NU, 2>(b, &sol, horizon)?,
         inputs: std::array::from_fn(|i| i),
@@ -462,7 +480,7 @@ fn solve_full<const NA: usize, const NU: usize, const NG: usize, const MG: usize
         }),
         residual: sol.residual,
         iterations: sol.iterations,
-        spectral_radius: sol.spectral_radius,
+        stability_bound: sol.stability_bound,
     })
 }
 
@@ -576,7 +594,8 @@ fn compute_for<
         fast_run,
         residual: solved.residual,
         iterations: solved.iterations,
-        spectral_radius: solved.spectral_radius,
+        stability_bound: solved.stability_bound,
+        spectral_radius: OnceLock::new(),
     })
 }
 
@@ -696,14 +715,15 @@ mod tests {
         }
         // Decoupled axes: the y gains equal the x gains.
         assert_eq!(g.k_e[0], g.k_e[3]);
-        assert!(g.residual < 1e-10 && g.spectral_radius < 1.0);
+        assert!(g.residual < 1e-10 && g.spectral_radius() < 1.0);
+        assert!(g.spectral_radius() <= g.stability_bound && g.stability_bound < 1.0);
     }
 
     #[test]
     fn general_paper_gains_are_stabilizing() {
         let g = PreviewGains::compute(&GeneratorConfig::paper(ModelKind::General)).unwrap();
         assert!(g.residual < 1e-10, "residual {}", g.residual);
-        assert!(g.spectral_radius < 1.0);
+        assert!(g.spectral_radius() < 1.0);
         assert_eq!(g.kernel().preview.len(), 400 * 4 * 2);
     }
 
@@ -845,7 +865,7 @@ mod tests {
             assert!(rel(&split.k_e, &full.k_e) < 1e-9, "{model:?} K_e");
             let (gs, gf) = (&split.kernel().preview, &full.kernel().preview);
             assert!(rel(gs, gf) < 1e-9, "{model:?} G");
-            assert!((split.spectral_radius - full.spectral_radius).abs() < 1e-9);
+            assert!((split.spectral_radius() - full.spectral_radius()).abs() < 1e-9);
         }
     }
 }

@@ -1,10 +1,11 @@
-//! The preview sum `out[a] = Σ_o Σ_j G(j)[a, o] · p̃_o(k+j)` — Σ_j G(j) p̃(k+j) — nearly all
-//! of a tick's arithmetic (up to 3,200 multiply-adds for the general model at N_L = 400).
-//! Gains are stored per (input, output axis) row; rows that are exactly zero (the axes
-//! decouple in the built-in models, so half of them are) are skipped. On x86-64 with AVX2
-//! and FMA (checked once at run time) the dot products run 16 lanes of fused multiply-add;
-//! elsewhere a 4-accumulator scalar loop. Both are deterministic on a given machine, and
-//! `step` and `run` share this one function, so online and batch results are identical.
+//! The preview sum `out[a] = Σ_o Σ_j G(j)[a, o] · p̃_o(k+j)` — Σ_j G(j) p̃(k+j) — summed
+//! directly over the window: nearly all of an online tick's arithmetic (up to 3,200
+//! multiply-adds for the general model at N_L = 400). Gains are stored per (input, output
+//! axis) row; rows that are exactly zero (the axes decouple in the built-in models, so half
+//! of them are) are skipped. On x86-64 with AVX2 and FMA (checked once at run time) the dot
+//! products run 16 lanes of fused multiply-add; elsewhere a 4-accumulator scalar loop. Both
+//! are deterministic on a given machine. The batch `run` gets the same sums from the
+//! backward recursion ([`super::recursion`]) and is tested against this kernel.
 
 use std::sync::OnceLock;
 

@@ -16,9 +16,10 @@
 
 use std::fmt::Debug;
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{DMatrix, SMatrix, SVector};
 
 use super::layout::MAX_NU;
+use crate::lqr::modes::spectral_radius;
 use crate::lqr::GeometricPreview;
 
 /// The preview gains in geometric form for each recursion shape: the sums of a whole
@@ -35,6 +36,9 @@ pub trait WindowSums: Debug + Send + Sync {
     /// The infinite preview's decay horizon, the longest of the blocks'
     /// ([`GeometricPreview::decay_horizon`]).
     fn decay_horizon(&self, rho: f64, max_n: usize) -> usize;
+
+    /// ρ(M) = ρ(Ãc), the largest of the blocks' (Schur form; NaN if it fails).
+    fn spectral_radius(&self) -> f64;
 }
 
 /// One recursion: N states, M inputs, NY reference channels.
@@ -88,6 +92,18 @@ impl<const N: usize, const M: usize, const NY: usize, const B: usize> WindowSums
             .map(|b| b.geo.decay_horizon(rho, max_n))
             .max()
             .unwrap_or(1)
+    }
+
+    fn spectral_radius(&self) -> f64 {
+        self.blocks.iter().fold(0.0, |rho: f64, b| {
+            let m = DMatrix::from_fn(N, N, |i, j| b.geo.m[(i, j)]);
+            let r = spectral_radius(&m).unwrap_or(f64::NAN);
+            if r.is_nan() || rho.is_nan() {
+                f64::NAN
+            } else {
+                rho.max(r)
+            }
+        })
     }
 }
 

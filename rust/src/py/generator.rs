@@ -125,7 +125,7 @@ impl PyGains {
     /// Spectral radius of the augmented closed loop Ã − B̃K̃ (< 1).
     #[getter]
     fn spectral_radius(&self) -> f64 {
-        self.gains.spectral_radius
+        self.gains.spectral_radius()
     }
     /// Riccati iterations taken (doubling plus Newton steps).
     #[getter]
@@ -138,7 +138,7 @@ impl PyGains {
             self.gains.config.model.name(),
             steps_repr(self.gains.preview_steps()),
             self.gains.residual,
-            self.gains.spectral_radius
+            self.gains.spectral_radius()
         )
     }
 }
