@@ -7,11 +7,15 @@
 //! u(k)   = −K_e e_sum − K_x X(k) − Σ_{j=1..N_L} G(j) (p_d(k+j) − d(k+j))
 //! X(k+1) = A X(k) + B u(k)
 //! ```
-//! with p_d and d held at their last values past the end of what is queued (N_L = ∞: the
-//! whole queue and the held value beyond). The online [`OnlineState::step`] sums the window
-//! directly ([`super::kernel`]); the batch [`run`] gets every sample's sum from the backward
-//! recursion ([`super::recursion`]), O(N) whatever N_L, then runs the same state update. Both
-//! agree to round-off (the sums are the same numbers added in another order).
+//! with p_d and d held at their last values past the end of what is queued; N_L = ∞
+//! (`preview_steps = None`) previews the whole queue and the held value beyond.
+//!
+//! The online [`OnlineState::step`] sums the window directly ([`super::kernel`]; for N_L = ∞
+//! over the gains' decay horizon, the rest of the sequence, below 2⁻⁵⁶ of the whole, folded
+//! into the last gain). The batch [`run`] gets every sample's sum from the backward recursion
+//! ([`super::recursion`]), O(N) whatever N_L, then runs the state update of [`super::servo`]
+//! (in closed-loop form on the AVX2 path, `paired`). Both agree to round-off: the
+//! same equations, the terms added in another order.
 
 use std::sync::Arc;
 
