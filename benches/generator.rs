@@ -4,17 +4,22 @@
 //! * `step/table_cart/N_L=320`: one tick of Kajita's classic setting.
 //! * `step/general/N_L=inf`: a tick of the infinite preview (the direct sum runs over the
 //!   decay horizon, ~1,660 samples here).
-//! * `gains/general/N_L=400`: Riccati + preview-gain recursion (target ≤ 100 µs).
+//! * `gains/general/N_L=400`: Riccati + the gains' geometric form, what `run` needs
+//!   (target ≤ 100 µs); `gains+kernel/…` adds the direct kernel's G(1..N_L), built on the
+//!   first `step`.
 //! * `run/general/11s`: the batch run over an 11 s walk at 5 ms (2,200 samples), N_L = 400
 //!   (target ≤ 60 µs); `run/general/11s/N_L=…` the same for N_L = 100, 400, 1600 and ∞
 //!   (flat in N_L: the preview sums are a backward recursion); `run/table_cart/11s`.
 //! * `run/general/10min`: a 10-minute walk (120,000 samples at 5 ms; target ≤ 5 ms).
-//! * `preview_sums/general/11s`: the recursion alone (no state update).
+//! * `run_portable/general/11s`: the same run without the AVX2 + FMA path (what other CPUs
+//!   get), and `preview_sums_portable/general/11s` its preview recursion alone.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gzmp::pattern::{preview_sums, run, GeneratorConfig, ModelKind, OnlineState, PreviewGains};
+use gzmp::pattern::{
+    preview_sums, run, run_portable, GeneratorConfig, ModelKind, OnlineState, PreviewGains,
+};
 
 /// A square-wave ZMP reference like a walk: 0.1 m side to side, 0.15 m per second forward.
 fn walk_reference(n: usize, dt: f64) -> Vec<[f64; 2]> {
@@ -62,6 +67,13 @@ fn gains(c: &mut Criterion) {
     c.bench_function("gains/general/N_L=400", |b| {
         b.iter(|| black_box(PreviewGains::compute(black_box(&config)).expect("gains")))
     });
+    c.bench_function("gains+kernel/general/N_L=400", |b| {
+        b.iter(|| {
+            let gains = PreviewGains::compute(black_box(&config)).expect("gains");
+            black_box(gains.kernel().steps);
+            gains
+        })
+    });
     let config = GeneratorConfig::paper(ModelKind::TableCart);
     c.bench_function("gains/table_cart/N_L=400", |b| {
         b.iter(|| black_box(PreviewGains::compute(black_box(&config)).expect("gains")))
@@ -80,7 +92,10 @@ fn batch(c: &mut Criterion) {
     c.bench_function("run/general/11s", |b| {
         b.iter(|| black_box(run(&gains, black_box(&reference), None).expect("run")))
     });
-    c.bench_function("preview_sums/general/11s", |b| {
+    c.bench_function("run_portable/general/11s", |b| {
+        b.iter(|| black_box(run_portable(&gains, black_box(&reference), None).expect("run")))
+    });
+    c.bench_function("preview_sums_portable/general/11s", |b| {
         b.iter(|| black_box(preview_sums(&gains, black_box(&reference), None).expect("sums")))
     });
     for (n_l, name) in [
