@@ -224,7 +224,7 @@ def main() -> None:
             lambda: run_literal(*mats, ref), n), "run", dev(com_lit)],
         ["numpy, closed-loop form", "same servo, gzmp gains; z ← M z + w", *timeit(
             lambda: run_closed_loop(*mats, ref), n), "run", dev(com_cl)],
-        ["gzmp gains (cache missed)", "Riccati (SDA) + preview gains (Rust)", *t_gains,
+        ["gzmp gains (cache missed)", "Riccati (SDA) + geometric preview form (Rust)", *t_gains,
          "gains", "—"],
         ["numpy+scipy gains", "solve_discrete_are + preview recursion", *timeit(
             lambda: scipy_gains(g.a, g.b, g.c, q_x, r, NL), n), "gains", dev(com_sp)],
