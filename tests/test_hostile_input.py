@@ -8,6 +8,8 @@ import pytest
 
 import gzmp
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 BOX_LINK = (
     '<link name="a"><inertial><mass value="1"/>'
     '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>{collision}</link>'
@@ -70,7 +72,7 @@ def test_generator_queue_survives_huge_counts() -> None:
     with pytest.raises(gzmp.InvalidArgumentError, match="too large"):
         g.truncate(2**70)
     with pytest.raises(gzmp.InvalidArgumentError, match="preview_steps"):
-        gzmp.Generator(dt=1e-300)
+        gzmp.Generator(dt=1e-300, mass=M)
 
 
 def test_model_results_that_overflow_are_refused() -> None:

@@ -12,6 +12,8 @@ import pytest
 import gzmp
 from gzmp.errors import InvalidArgumentError
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 
 @pytest.fixture(scope="module")
 def model() -> gzmp.Model:
@@ -81,7 +83,7 @@ def test_simulator_accepts_layouts(model: gzmp.Model) -> None:
 
 
 def test_generator_outputs_are_c_float64() -> None:
-    gen = gzmp.Generator("general", dt=0.005)
+    gen = gzmp.Generator("general", dt=0.005, mass=M)
     ref = gzmp.FootstepPlan(n_steps=2).zmp_reference(0.005)
     traj = gen.run(np.asfortranarray(ref))
     for name in ("com", "zmp", "ham", "state", "input"):

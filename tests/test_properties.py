@@ -22,6 +22,8 @@ from conftest import count_input, count_refused
 from gzmp import config
 from gzmp.errors import GzmpError
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 FAST = settings(
     max_examples=150,
     deadline=None,
@@ -107,7 +109,7 @@ def model() -> gzmp.Model:
 
 @pytest.fixture(scope="module")
 def generator() -> gzmp.Generator:
-    return gzmp.Generator("general", dt=0.005, preview_steps=40)
+    return gzmp.Generator("general", dt=0.005, preview_steps=40, mass=M)
 
 
 # ------------------------------------------------------------------ Generator
@@ -154,6 +156,7 @@ def test_generator_construction_any_settings(
             q_e=q_e,
             lambda_h=lambda_h,
             preview_steps=preview_steps,
+            mass=M,
         )
     except GzmpError:
         count_refused("Generator()")

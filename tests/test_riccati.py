@@ -11,6 +11,8 @@ import scipy.linalg
 import gzmp
 from reference_servo import augment, general, riccati_residual, solve, table_cart
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 GRID_DT = [0.002, 0.005, 0.01]
 GRID_ZC = [0.3, 0.814]
 GRID_R = [1e-8, 1e-6, 1e-4]
@@ -76,7 +78,7 @@ def test_coupled_weights_take_the_full_path_and_match_scipy() -> None:
     q_x[4:6, 4:6] += 5.0 * np.eye(2)
     q_e = np.array([[1.0, 0.3], [0.3, 2.0]])
     r = np.diag([1e-6, 2e-6, 1e-6, 3e-6]) + 1e-7
-    gen = gzmp.Generator("general", q_x=q_x, q_e=q_e, r=r, preview_steps=30)
+    gen = gzmp.Generator("general", q_x=q_x, q_e=q_e, r=r, preview_steps=30, mass=M)
     a, b, c = general(0.005, 0.3, 9.81, 16.424)
     ref = solve(a, b, c, q_e, q_x, r, 30)
     assert gen.gains.residual <= 1e-10
@@ -87,8 +89,8 @@ def test_coupled_weights_take_the_full_path_and_match_scipy() -> None:
 def test_lambda_shorthand_equals_full_q_x() -> None:
     q_x = np.zeros((10, 10))
     q_x[4:6, 4:6] = 10.0 * np.eye(2)
-    a = gzmp.Generator("general", lambda_h=10.0)
-    b = gzmp.Generator("general", q_x=q_x, lambda_h=123.0)
+    a = gzmp.Generator("general", lambda_h=10.0, mass=M)
+    b = gzmp.Generator("general", q_x=q_x, lambda_h=123.0, mass=M)
     np.testing.assert_array_equal(a.gains.preview, b.gains.preview)
 
 
@@ -122,7 +124,7 @@ def test_kajita_classic_setting_gives_published_gains() -> None:
 
 def test_zero_lambda_is_refused_where_scipy_is_silent() -> None:
     with pytest.raises(gzmp.NoStabilizingSolutionError) as info:
-        gzmp.Generator("general", lambda_h=0.0)
+        gzmp.Generator("general", lambda_h=0.0, mass=M)
     message = str(info.value)
     assert "lambda_h" in message and "ΔH" in message and "detectable" in message
     assert isinstance(info.value, ValueError)
@@ -140,7 +142,7 @@ def test_zero_lambda_is_refused_where_scipy_is_silent() -> None:
 
 
 def test_gains_are_cached_per_configuration() -> None:
-    a = gzmp.Generator("general", lambda_h=3.0)
-    b = gzmp.Generator("general", lambda_h=3.0)
+    a = gzmp.Generator("general", lambda_h=3.0, mass=M)
+    b = gzmp.Generator("general", lambda_h=3.0, mass=M)
     np.testing.assert_array_equal(a.gains.riccati, b.gains.riccati)
     assert a.gains.iterations == b.gains.iterations

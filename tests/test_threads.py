@@ -27,7 +27,7 @@ def test_generators_in_threads_equal_serial() -> None:
     refs = [p.zmp_reference(0.005) for p in plans]
 
     def run(ref: np.ndarray) -> np.ndarray:
-        gen = gzmp.Generator("general", dt=0.005, lambda_h=10.0)
+        gen = gzmp.Generator("general", dt=0.005, lambda_h=10.0, mass=M)
         return gen.run(ref).state
 
     serial = [run(r) for r in refs]
@@ -112,6 +112,8 @@ def test_long_calls_release_the_gil() -> None:
 
 BATCH_SCRIPT = """
 import numpy as np, gzmp, sys
+
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
 m = gzmp.models.biped12()
 q = np.array([m.random_configuration(s) for s in range(9000)])
 v = np.linspace(-1, 1, 9000 * m.nv).reshape(9000, m.nv)

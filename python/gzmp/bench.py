@@ -65,7 +65,10 @@ def run_benchmarks(
             progress(len(out), steps)
 
     plan = gzmp.FootstepPlan()
-    gen = gzmp.Generator("general", dt=0.005, com_height=0.3, lambda_h=10.0, preview_steps=400)
+    mass = gzmp.robots.biped12().mass
+    gen = gzmp.Generator(
+        "general", dt=0.005, com_height=0.3, lambda_h=10.0, preview_steps=400, mass=mass
+    )
     zmp_ref = plan.zmp_reference(gen.dt)
     gen.reset(com=zmp_ref[0])
     gen.push(np.repeat(zmp_ref, 1 + (calls * repeats * 10) // len(zmp_ref), axis=0))
@@ -94,6 +97,7 @@ def run_benchmarks(
             com_height=0.3,
             lambda_h=10.0 + 1e-9 * next(counter),
             preview_steps=400,
+            mass=mass,
         )
 
     done(

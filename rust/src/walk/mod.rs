@@ -32,7 +32,7 @@ use crate::dynamics::spatial::{M3, V3};
 use crate::dynamics::Data;
 use crate::error::{Error, Result};
 use crate::invalid;
-use crate::pattern::{Generator, ModelKind, PatternSample};
+use crate::pattern::Generator;
 use crate::robot::Robot;
 use crate::sim::Simulator;
 
@@ -78,28 +78,6 @@ pub fn nominal_base(robot: &Robot) -> M3 {
     let mut data = Data::new(&robot.model);
     placements(&robot.model, &mut data, &robot.posture);
     frame_placement(&robot.model, &data, robot.base).rot
-}
-
-/// The pattern at `tau` [s] after its sample: COM position, velocity and acceleration, HAM and
-/// its rate (zero for the table-cart model).
-fn pattern_at(sample: &PatternSample, general: bool, tau: f64) -> ([V3; 3], [[f64; 2]; 2]) {
-    let x = &sample.state;
-    let u = &sample.input;
-    let (acc0, ham0, hamd0) = if general { (6, 4, 8) } else { (4, 0, 0) };
-    let mut com_t = [V3::zeros(); 3];
-    let mut ham_t = [[0.0; 2]; 2];
-    for a in 0..2 {
-        let (r, rd, rdd, j) = (x[a], x[2 + a], x[acc0 + a], u[a]);
-        com_t[0][a] = r + rd * tau + rdd * tau * tau / 2.0 + j * tau * tau * tau / 6.0;
-        com_t[1][a] = rd + rdd * tau + j * tau * tau / 2.0;
-        com_t[2][a] = rdd + j * tau;
-        if general {
-            let (h, hd, w) = (x[ham0 + a], x[hamd0 + a], u[2 + a]);
-            ham_t[0][a] = h + hd * tau + w * tau * tau / 2.0;
-            ham_t[1][a] = hd + w * tau;
-        }
-    }
-    (com_t, ham_t)
 }
 
 /// The loop's periods: simulator steps per generator sample, checked.
@@ -157,7 +135,6 @@ pub fn walk(
     plan.check(ratio)?;
     let sim_dt = sim.settings().dt;
     let gen_dt = generator.gains().config.dt;
-    let general = generator.gains().config.model == ModelKind::General;
     let n_g = plan.len();
     let n_s = n_g * ratio;
 
@@ -200,7 +177,9 @@ pub fn walk(
             .as_ref()
             .ok_or_else(|| Error::Internal("no generator sample".into()))?;
         let tau = (n % ratio) as f64 * sim_dt;
-        let (mut com_t, mut ham_t) = pattern_at(pat, general, tau);
+        let point = pat.at(tau);
+        let mut com_t = point.com.map(|[x, y]| V3::new(x, y, 0.0));
+        let mut ham_t = point.ham;
         let known = plan.known_ham(k, tau / gen_dt);
         for a in 0..2 {
             ham_t[0][a] += known[0][a];
