@@ -130,13 +130,13 @@ def main() -> None:
             }
             for label, m in metrics.items()
         }
-        index, parts = analysis.momentum_by_limb(
+        _, parts = analysis.momentum_by_limb(
             robot, logs["literal_general_no_limits"]["q"], logs["literal_general_no_limits"]["v"]
         )
         summary["literal_general_no_limits"]["ham_by_limb_max"] = {
             k: float(np.abs(v).max()) for k, v in parts.items()
         }
-        index, parts = analysis.momentum_by_limb(
+        _, parts = analysis.momentum_by_limb(
             robot, logs["table_cart"]["q"], logs["table_cart"]["v"]
         )
         summary["table_cart"]["ham_by_limb_max"] = {

@@ -136,7 +136,7 @@ def test_locked_joints_give_the_reduced_robot() -> None:
 def test_humanoids_walk_full_body(name: str, experiment: str) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", gzmp.ModelWarning)
-        log, m = walking.run(experiment, base=humanoid(name), n_steps=2, push=0.0)
+        _, m = walking.run(experiment, base=humanoid(name), n_steps=2, push=0.0)
     assert not m["fell"], m["stop_reason"]
     assert m["support_margin_min_m"] > 0.0 and m["base_tilt_max_deg"] < 3.0
     assert m["max_base_residual"] < 1e-6

@@ -14,6 +14,8 @@ import pytest
 
 import gzmp
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 THREADS = 4
 
 
@@ -112,8 +114,6 @@ def test_long_calls_release_the_gil() -> None:
 
 BATCH_SCRIPT = """
 import numpy as np, gzmp, sys
-
-M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
 m = gzmp.models.biped12()
 q = np.array([m.random_configuration(s) for s in range(9000)])
 v = np.linspace(-1, 1, 9000 * m.nv).reshape(9000, m.nv)
