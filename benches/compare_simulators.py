@@ -36,7 +36,8 @@ loaded from a temporary copy of their URDF that this script writes, the same for
 simulators: the links with a mass and a zero inertia tensor (Talos' ``rgbd_optical_frame`` and
 four gripper links, 0.41 kg together; gzmp computes with such point masses and warns) lose
 their ``<inertial>`` in the copy; MuJoCo gets the same copy with ``<visual>`` and mesh
-``<collision>`` elements removed (it cannot resolve ``package://`` meshes, and only the feet collide anyway).
+``<collision>`` elements removed (it cannot resolve ``package://`` meshes, and only the feet
+collide anyway).
 
 **Robustness grid** (``--grid``): biped12 standing at the neutral pose and at the bent-knee
 pose, held for 2 s by kp (q0 − q) − kd v plus the stance's gravity compensation, for
