@@ -51,7 +51,7 @@ M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
 def test_bad_settings_raise_invalid_argument(kwargs: dict[str, object], name: str) -> None:
     start = time.perf_counter()
     with pytest.raises(gzmp.InvalidArgumentError) as info:
-        gzmp.Generator("general", **kwargs, mass=M)  # type: ignore[arg-type]
+        gzmp.Generator("general", **{"mass": M, **kwargs})  # type: ignore[arg-type]
     assert name in str(info.value), str(info.value)
     assert isinstance(info.value, ValueError) and isinstance(info.value, gzmp.GzmpError)
     assert time.perf_counter() - start < 1.0  # refused, not attempted (e.g. 10⁹ previews)
