@@ -13,12 +13,166 @@ use crate::dynamics::configuration::neutral;
 use crate::dynamics::kinematics::{frame_placement, placements};
 use crate::dynamics::spatial::{Se3, V3};
 use crate::dynamics::{Data, Frame, JointKind, Model};
-use crate::error::{Error, Result};
-use crate::invalid;
+use crate::error::Error;
 
 /// Largest tilt [rad] of a sole frame's z axis from the base's z axis at the nominal posture:
 /// a sole frame must point up when its foot is flat.
 pub const MAX_SOLE_TILT: f64 = 0.087; // 5°
+
+/// Why a description does not fit its model. Typed by the key of the description it is about
+/// (`key`: "left_foot", "posture", …, as in the `[robot]` table); converted into
+/// [`Error::InvalidArgument`] (a `ValueError` in Python) at the module boundary.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobotError {
+    /// The model has no free-flyer root.
+    #[error("a walking robot needs a floating-base model (load it with floating_base=True)")]
+    NotFloating,
+    /// A number out of its range.
+    #[error("{key} {message}")]
+    BadValue {
+        /// The description's key.
+        key: &'static str,
+        /// What is wrong, with the value.
+        message: String,
+    },
+    /// A link or frame the model does not have.
+    #[error(
+        "{key}: the model {model:?} has no link or frame {name:?} (some of its frames: {close:?})"
+    )]
+    UnknownFrame {
+        /// The description's key.
+        key: &'static str,
+        /// The name given.
+        name: String,
+        /// The model's name.
+        model: String,
+        /// Frames with similar names (or the first ones).
+        close: Vec<String>,
+    },
+    /// A joint the model does not have.
+    #[error("{key}: the model {model:?} has no joint {name:?} (its joints: {joints:?})")]
+    UnknownJoint {
+        /// The description's key.
+        key: &'static str,
+        /// The name given.
+        name: String,
+        /// The model's name.
+        model: String,
+        /// Its joints.
+        joints: Vec<String>,
+    },
+    /// A joint given twice.
+    #[error("{key}: joint {name:?} is given twice")]
+    Repeated {
+        /// The description's key.
+        key: &'static str,
+        /// The joint.
+        name: String,
+    },
+    /// A posture value outside the joint's limits.
+    #[error("posture: joint {joint:?} = {value} is outside its limits [{lower}, {upper}]")]
+    OutOfLimits {
+        /// The joint.
+        joint: String,
+        /// The value given [rad or m].
+        value: f64,
+        /// Its lower limit.
+        lower: f64,
+        /// Its upper limit.
+        upper: f64,
+    },
+    /// A foot or base frame fixed to the world.
+    #[error("{key}: frame {name:?} is fixed to the world, not to the robot")]
+    WorldFrame {
+        /// The description's key.
+        key: &'static str,
+        /// The frame.
+        name: String,
+    },
+    /// Both feet on one body.
+    #[error("left_foot {left:?} and right_foot {right:?} move with the same body")]
+    SameBody {
+        /// The left foot.
+        left: String,
+        /// The right foot.
+        right: String,
+    },
+    /// The base below a foot.
+    #[error("base {base:?} hangs below the foot {foot:?}: the base must be above both feet")]
+    BaseBelowFoot {
+        /// The base frame.
+        base: String,
+        /// The foot.
+        foot: String,
+    },
+    /// A massless model.
+    #[error("the model {0:?} has no mass")]
+    NoMass(String),
+    /// A sole frame whose z axis does not point up at the nominal posture.
+    #[error(
+        "{key}: the z axis of sole frame {frame:?} is tilted by {degrees:.1}° from the base's at \
+         the nominal posture; a sole frame must have z up (and x forward) when its foot stands \
+         flat — name another frame or set the posture"
+    )]
+    TiltedSole {
+        /// "left_foot" or "right_foot".
+        key: &'static str,
+        /// The frame.
+        frame: String,
+        /// Its tilt [°].
+        degrees: f64,
+    },
+    /// The COM not above the soles at the nominal posture.
+    #[error("the COM is not above the soles at the nominal posture (height {0:.3} m)")]
+    ComBelowSoles(f64),
+    /// The feet crossed at the nominal posture.
+    #[error(
+        "left_foot {left:?} is not to the left of right_foot {right:?} at the nominal posture \
+         (lateral distance {lateral:.3} m along the base's y axis)"
+    )]
+    FeetCrossed {
+        /// The left foot.
+        left: String,
+        /// The right foot.
+        right: String,
+        /// Their lateral distance [m].
+        lateral: f64,
+    },
+    /// An error of the model's own operations (locking joints, setting armature).
+    #[error(transparent)]
+    Model(#[from] Error),
+}
+
+impl RobotError {
+    /// The key of the description the error is about, when there is one.
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            Self::BadValue { key, .. }
+            | Self::UnknownFrame { key, .. }
+            | Self::UnknownJoint { key, .. }
+            | Self::Repeated { key, .. }
+            | Self::WorldFrame { key, .. }
+            | Self::TiltedSole { key, .. } => Some(key),
+            Self::OutOfLimits { .. } => Some("posture"),
+            Self::SameBody { .. } | Self::FeetCrossed { .. } => Some("left_foot"),
+            Self::BaseBelowFoot { .. } => Some("base"),
+            _ => None,
+        }
+    }
+}
+
+impl From<RobotError> for Error {
+    fn from(e: RobotError) -> Self {
+        match e {
+            RobotError::Model(e) => e,
+            e => Error::InvalidArgument(e.to_string()),
+        }
+    }
+}
+
+fn bad(key: &'static str, message: String) -> RobotError {
+    RobotError::BadValue { key, message }
+}
 
 /// What a walk needs beyond the URDF, by name.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -89,10 +243,14 @@ pub struct Robot {
     pub leg_length: f64,
 }
 
-fn frame_of(model: &Model, name: &str, role: &str) -> Result<usize> {
+fn frame_of(
+    model: &Model,
+    name: &str,
+    key: &'static str,
+) -> std::result::Result<usize, RobotError> {
     model.frame_index(name).ok_or_else(|| {
         let lower = name.to_lowercase();
-        let mut close: Vec<&str> = model
+        let mut close: Vec<String> = model
             .frames
             .iter()
             .map(|f| f.name.as_str())
@@ -105,58 +263,62 @@ fn frame_of(model: &Model, name: &str, role: &str) -> Result<usize> {
                     || lower.contains(&n)
             })
             .take(8)
+            .map(String::from)
             .collect();
         if close.is_empty() {
             close = model
                 .frames
                 .iter()
-                .map(|f| f.name.as_str())
                 .take(8)
+                .map(|f| f.name.clone())
                 .collect();
         }
-        invalid!(
-            "{role}: the model {:?} has no link or frame {name:?} (some of its frames: {close:?})",
-            model.name
-        )
+        RobotError::UnknownFrame {
+            key,
+            name: name.to_string(),
+            model: model.name.clone(),
+            close,
+        }
     })
 }
 
 impl Robot {
     /// Resolves `description` on `model` (a floating-base tree; see the module doc).
-    pub fn new(model: &Model, description: &RobotDescription) -> Result<Self> {
+    pub fn new(
+        model: &Model,
+        description: &RobotDescription,
+    ) -> std::result::Result<Self, RobotError> {
         let d = description;
         if !model.floating_base() {
-            return Err(invalid!(
-                "a walking robot needs a floating-base model (load it with floating_base=True)"
-            ));
+            return Err(RobotError::NotFloating);
         }
         for (i, s) in d.sole_size.iter().enumerate() {
             if !(s.is_finite() && *s > 0.0) {
-                return Err(invalid!(
-                    "sole_size[{i}] must be a positive length [m], got {s}"
+                return Err(bad(
+                    "sole_size",
+                    format!("[{i}] must be a positive length [m], got {s}"),
                 ));
             }
         }
         if d.sole_offset.iter().flatten().any(|x| !x.is_finite()) {
-            return Err(invalid!("sole_offset must be finite"));
+            return Err(bad("sole_offset", "must be finite".into()));
         }
         if let Some(h) = d.com_height {
             if !(h.is_finite() && h > 0.0) {
-                return Err(invalid!("com_height must be positive [m], got {h}"));
+                return Err(bad("com_height", format!("must be positive [m], got {h}")));
             }
         }
         // Posture and locked joints by name.
-        let joint = |name: &str, role: &str| {
+        let joint = |name: &str, key: &'static str| {
             model
                 .bodies
                 .iter()
                 .position(|b| b.joint_name == name && b.kind != JointKind::FreeFlyer)
-                .ok_or_else(|| {
-                    invalid!(
-                        "{role}: the model {:?} has no joint {name:?} (its joints: {:?})",
-                        model.name,
-                        model.joint_names()
-                    )
+                .ok_or_else(|| RobotError::UnknownJoint {
+                    key,
+                    name: name.to_string(),
+                    model: model.name.clone(),
+                    joints: model.joint_names(),
                 })
         };
         let mut q = neutral(model);
@@ -164,17 +326,24 @@ impl Robot {
         for (name, value) in &d.posture {
             let b = &model.bodies[joint(name, "posture")?];
             if !seen.insert(name.as_str()) {
-                return Err(invalid!("posture: joint {name:?} is given twice"));
+                return Err(RobotError::Repeated {
+                    key: "posture",
+                    name: name.clone(),
+                });
             }
             if !value.is_finite() {
-                return Err(invalid!("posture: joint {name:?} = {value} is not finite"));
+                return Err(bad(
+                    "posture",
+                    format!("joint {name:?} = {value} is not finite"),
+                ));
             }
             if *value < b.lower - 1e-9 || *value > b.upper + 1e-9 {
-                return Err(invalid!(
-                    "posture: joint {name:?} = {value} is outside its limits [{}, {}]",
-                    b.lower,
-                    b.upper
-                ));
+                return Err(RobotError::OutOfLimits {
+                    joint: name.clone(),
+                    value: *value,
+                    lower: b.lower,
+                    upper: b.upper,
+                });
             }
             set_joint(&mut q, b.kind, b.idx_q, *value);
         }
@@ -188,16 +357,19 @@ impl Robot {
         for name in &d.locked_joints {
             let b = &model.bodies[joint(name, "locked_joints")?];
             if locked.iter().any(|(n, _): &(String, f64)| n == name) {
-                return Err(invalid!("locked_joints lists {name:?} twice"));
+                return Err(RobotError::Repeated {
+                    key: "locked_joints",
+                    name: name.clone(),
+                });
             }
             locked.push((name.clone(), joint_value(&q, b.kind, b.idx_q)));
         }
         // Armature: on every one-DoF joint, then the named ones (locked joints' goes with them).
         let mut model = model.clone();
         if !(d.armature.is_finite() && d.armature >= 0.0) {
-            return Err(invalid!(
-                "armature must be finite and ≥ 0 [kg·m²], got {}",
-                d.armature
+            return Err(bad(
+                "armature",
+                format!("must be finite and ≥ 0 [kg·m²], got {}", d.armature),
             ));
         }
         let every: Vec<(String, f64)> = model
@@ -237,12 +409,9 @@ impl Robot {
         let mut soles = Vec::with_capacity(2);
         for side in 0..2 {
             let f = frame_of(&model, names[side], roles[side])?;
-            let body = model.frames[f].body.ok_or_else(|| {
-                invalid!(
-                    "{}: frame {:?} is fixed to the world, not to a foot",
-                    roles[side],
-                    names[side]
-                )
+            let body = model.frames[f].body.ok_or_else(|| RobotError::WorldFrame {
+                key: roles[side],
+                name: names[side].clone(),
             })?;
             let offset = d.sole_offset[side];
             let frame = if offset == V3::zeros() {
@@ -269,11 +438,10 @@ impl Robot {
         }
         let soles: [Sole; 2] = [soles[0].clone(), soles[1].clone()];
         if soles[0].body == soles[1].body {
-            return Err(invalid!(
-                "left_foot {:?} and right_foot {:?} move with the same body",
-                d.left_foot,
-                d.right_foot
-            ));
+            return Err(RobotError::SameBody {
+                left: d.left_foot.clone(),
+                right: d.right_foot.clone(),
+            });
         }
         let base = match &d.base {
             Some(name) => frame_of(&model, name, "base")?,
@@ -285,18 +453,20 @@ impl Robot {
         };
         let base_body = model.frames[base]
             .body
-            .ok_or_else(|| invalid!("base: frame {:?} is fixed to the world", d.base))?;
+            .ok_or_else(|| RobotError::WorldFrame {
+                key: "base",
+                name: model.frames[base].name.clone(),
+            })?;
         for s in &soles {
             if model.supports(s.body, base_body) {
-                return Err(invalid!(
-                    "base {:?} hangs below the foot {:?}: the base must be above both feet",
-                    model.frames[base].name,
-                    s.link
-                ));
+                return Err(RobotError::BaseBelowFoot {
+                    base: model.frames[base].name.clone(),
+                    foot: s.link.clone(),
+                });
             }
         }
         if model.mass() <= 0.0 {
-            return Err(invalid!("the model {:?} has no mass", model.name));
+            return Err(RobotError::NoMass(model.name.clone()));
         }
 
         // Geometry of the nominal stance (base upright at the origin).
@@ -311,33 +481,27 @@ impl Robot {
             let up = base_rot.transpose() * x[side].rot.column(2);
             let tilt = up.z.clamp(-1.0, 1.0).acos();
             if tilt > MAX_SOLE_TILT {
-                return Err(invalid!(
-                    "{}: the z axis of sole frame {:?} is tilted by {:.1}° from the base's at the \
-                     nominal posture; a sole frame must have z up (and x forward) when its foot \
-                     stands flat — name another frame or set the posture",
-                    roles[side],
-                    s.link,
-                    tilt.to_degrees()
-                ));
+                return Err(RobotError::TiltedSole {
+                    key: roles[side],
+                    frame: s.link.clone(),
+                    degrees: tilt.to_degrees(),
+                });
             }
         }
         let com = center_of_mass(&model, &data);
         let ground = 0.5 * (x[0].trans.z + x[1].trans.z);
         let nominal_com_height = com.z - ground;
         if nominal_com_height <= 0.0 {
-            return Err(invalid!(
-                "the COM is not above the soles at the nominal posture (height {nominal_com_height:.3} m)"
-            ));
+            return Err(RobotError::ComBelowSoles(nominal_com_height));
         }
         let lateral = base_rot.transpose() * (x[0].trans - x[1].trans);
         let step_width = lateral.y;
         if step_width <= 0.0 {
-            return Err(invalid!(
-                "left_foot {:?} is not to the left of right_foot {:?} at the nominal posture \
-                 (lateral distance {step_width:.3} m along the base's y axis)",
-                d.left_foot,
-                d.right_foot
-            ));
+            return Err(RobotError::FeetCrossed {
+                left: d.left_foot.clone(),
+                right: d.right_foot.clone(),
+                lateral: step_width,
+            });
         }
         placements(&model, &mut data, &neutral(&model));
         let leg_length = soles
@@ -515,6 +679,32 @@ mod tests {
                     .unwrap()
                     .nominal_com_height
         );
+    }
+
+    #[test]
+    fn mistakes_are_typed_by_the_key_they_are_about() {
+        let model = biped();
+        let e = Robot::new(
+            &model,
+            &RobotDescription {
+                right_foot: "toe".into(),
+                ..description()
+            },
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, RobotError::UnknownFrame { key: "right_foot", name, .. } if name == "toe")
+        );
+        assert_eq!(e.key(), Some("right_foot"));
+        let e = Robot::new(
+            &model,
+            &RobotDescription {
+                posture: vec![("l_knee".into(), 9.0)],
+                ..description()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, RobotError::OutOfLimits { value, .. } if value == 9.0));
     }
 
     #[test]

@@ -76,8 +76,10 @@ pub struct StanceSolution {
     pub residual: f64,
 }
 
-/// Why a solve failed: the residual left and the joints that ended at a limit.
-#[derive(Debug, Clone, PartialEq)]
+/// Why a solve failed: the residual left and the joints that ended at a limit (typed, so that
+/// callers add their context — the sample, the time — to the message).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}", self.describe())]
 pub struct StanceFailure {
     /// Largest task residual [m or rad].
     pub residual: f64,

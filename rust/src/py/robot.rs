@@ -122,7 +122,7 @@ impl PyRobot {
             armature,
             joint_armature: by_joint(joint_armature, "joint_armature")?,
         };
-        let robot = guarded(py, || Robot::new(model.inner(), &description))?;
+        let robot = guarded(py, || Ok(Robot::new(model.inner(), &description)?))?;
         let model = Py::new(py, PyModel::wrap(robot.model.clone()))?;
         Ok(Self {
             robot: Arc::new(robot),
