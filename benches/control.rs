@@ -141,7 +141,7 @@ fn closed_loop(c: &mut Criterion) {
         feet: [foot(0.06), foot(-0.06)],
         com_height: 0.27,
     };
-    let mut config = GeneratorConfig::paper(ModelKind::General);
+    let mut config = GeneratorConfig::paper(ModelKind::General, robot.mass());
     config.com_height = 0.27;
     let mut gen = Generator::new(&config).expect("generator");
     let settings = SimSettings {

@@ -9,6 +9,8 @@ import pytest
 
 import gzmp
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
@@ -49,7 +51,7 @@ import gzmp
 def test_bad_settings_raise_invalid_argument(kwargs: dict[str, object], name: str) -> None:
     start = time.perf_counter()
     with pytest.raises(gzmp.InvalidArgumentError) as info:
-        gzmp.Generator("general", **kwargs)  # type: ignore[arg-type]
+        gzmp.Generator("general", **{"mass": M, **kwargs})  # type: ignore[arg-type]
     assert name in str(info.value), str(info.value)
     assert isinstance(info.value, ValueError) and isinstance(info.value, gzmp.GzmpError)
     assert time.perf_counter() - start < 1.0  # refused, not attempted (e.g. 10⁹ previews)
@@ -57,12 +59,12 @@ def test_bad_settings_raise_invalid_argument(kwargs: dict[str, object], name: st
 
 def test_unknown_model_is_named() -> None:
     with pytest.raises(gzmp.InvalidArgumentError, match="table_cart"):
-        gzmp.Generator("cart_table")
+        gzmp.Generator("cart_table", mass=M)
 
 
 def test_wrong_python_types_raise_type_errors_naming_the_argument() -> None:
     with pytest.raises(TypeError, match="dt"):
-        gzmp.Generator("general", dt="fast")  # type: ignore[arg-type]
+        gzmp.Generator("general", dt="fast", mass=M)  # type: ignore[arg-type]
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +120,7 @@ def test_offset_shape_must_match(gen: gzmp.Generator) -> None:
 
 
 def test_online_misuse_is_refused_and_leaves_state_alone() -> None:
-    g = gzmp.Generator("general", preview_steps=20)
+    g = gzmp.Generator("general", preview_steps=20, mass=M)
     with pytest.raises(gzmp.EmptyQueueError, match="push"):
         g.step()
     with pytest.raises(gzmp.InvalidArgumentError, match="state"):

@@ -10,6 +10,8 @@ import gzmp
 from gzmp import config, errors, walking
 from gzmp.prediction import plan_with_predicted_momentum
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 
 def test_the_hierarchy() -> None:
     caller = (
@@ -43,9 +45,9 @@ def test_the_hierarchy() -> None:
 
 def test_invalid_argument_names_the_argument() -> None:
     with pytest.raises(errors.InvalidArgumentError, match="dt"):
-        gzmp.Generator("general", dt=-0.005)
+        gzmp.Generator("general", dt=-0.005, mass=M)
     with pytest.raises(errors.InvalidArgumentError, match=r"zmp_ref.*\(N, 2\)"):
-        gzmp.Generator("general").run(np.zeros((5, 3)))
+        gzmp.Generator("general", mass=M).run(np.zeros((5, 3)))
 
 
 def test_config_error_names_file_table_and_key(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -57,7 +59,7 @@ def test_config_error_names_file_table_and_key(tmp_path) -> None:  # type: ignor
 
 def test_no_stabilizing_solution_names_the_mode_and_the_weight() -> None:
     with pytest.raises(errors.NoStabilizingSolutionError, match=r"ΔH_y.*lambda_h > 0"):
-        gzmp.Generator("general", lambda_h=0.0)
+        gzmp.Generator("general", lambda_h=0.0, mass=M)
 
 
 def test_invalid_model_names_the_link() -> None:
@@ -76,7 +78,7 @@ def test_empty_queue_says_what_to_do() -> None:
 
 
 def test_not_converged_names_max_passes() -> None:
-    gen = gzmp.Generator("general", com_height=0.27)
+    gen = gzmp.Generator("general", com_height=0.27, mass=M)
     with pytest.raises(errors.NotConvergedError, match="max_passes = 1"):
         plan_with_predicted_momentum(
             gzmp.robots.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1

@@ -8,6 +8,8 @@ import pytest
 import gzmp
 from gzmp.prediction import plan_with_predicted_momentum
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 DT = 0.005
 Z_C = 0.27  # biped12's legs (0.16 + 0.16 m) reach the paper's 0.15 m strides at this height
 
@@ -25,7 +27,7 @@ def model(robot: gzmp.Robot) -> gzmp.Model:
 @pytest.fixture(scope="module")
 def walk() -> tuple[gzmp.FootstepPlan, np.ndarray, object]:
     plan = gzmp.FootstepPlan()
-    pattern = gzmp.Generator("general", dt=DT, com_height=Z_C).run(plan.zmp_reference(DT))
+    pattern = gzmp.Generator("general", dt=DT, com_height=Z_C, mass=M).run(plan.zmp_reference(DT))
     com = np.column_stack([pattern.com, np.full(len(pattern), Z_C)])
     return plan, com, plan.swing_trajectories(DT)
 
@@ -86,7 +88,7 @@ def test_the_legs_carry_the_momentum_the_cart_model_ignores(prediction: dict) ->
 
 
 def test_iterating_with_the_generator_settles(robot: gzmp.Robot) -> None:
-    gen = gzmp.Generator("general", dt=DT, com_height=Z_C)
+    gen = gzmp.Generator("general", dt=DT, com_height=Z_C, mass=M)
     result = plan_with_predicted_momentum(robot, gen, gzmp.FootstepPlan(), tolerance=1e-4)
     assert 2 <= result.passes <= 8, result.passes
     assert result.changes[-1] < 1e-4

@@ -140,7 +140,7 @@ def test_a_raw_replan_takes_effect_from_the_next_sample():
     def late(state):
         seen.append((state["sample"], state["time"], state["pattern"].shape, state["ratio"]))
         if state["sample"] == 100:
-            new = plan.replanned(state["time"], [[0.1, 0.06, 0.0], [0.1, -0.06, 0.0]])
+            new = plan.replanned(state["time"], [[0.1, -0.06, 0.0], [0.1, 0.06, 0.0]])
             return {
                 "start": 100,
                 "zmp_ref": new.zmp_reference(0.005, start=100),

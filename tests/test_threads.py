@@ -14,6 +14,8 @@ import pytest
 
 import gzmp
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 THREADS = 4
 
 
@@ -27,7 +29,7 @@ def test_generators_in_threads_equal_serial() -> None:
     refs = [p.zmp_reference(0.005) for p in plans]
 
     def run(ref: np.ndarray) -> np.ndarray:
-        gen = gzmp.Generator("general", dt=0.005, lambda_h=10.0)
+        gen = gzmp.Generator("general", dt=0.005, lambda_h=10.0, mass=M)
         return gen.run(ref).state
 
     serial = [run(r) for r in refs]

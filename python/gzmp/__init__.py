@@ -5,7 +5,8 @@ adds the horizontal angular momentum about the COM as a pattern variable so that
 equation is exact for the full multibody dynamics. The numerics run in Rust (``gzmp._gzmp``).
 
 >>> import gzmp
->>> gen = gzmp.Generator("general", dt=0.005, com_height=0.3, lambda_h=10.0)
+>>> robot = gzmp.robots.biped12()
+>>> gen = gzmp.Generator("general", dt=0.005, com_height=0.3, mass=robot.mass, lambda_h=10.0)
 >>> plan = gzmp.FootstepPlan()
 >>> traj = gen.run(plan.zmp_reference(gen.dt))
 >>> traj.com.shape

@@ -15,6 +15,8 @@ A description names what a walk needs beyond the URDF::
     posture = { arm_left_4_joint = -0.6 } # nominal joint values [rad] (optional, default 0)
     locked_joints = []                    # joints held at their posture value (optional)
     com_height = 0.85                     # walking COM height [m] (optional: the posture's)
+    armature = 0.1                        # rotor inertia of every joint [kg·m²] (optional, 0)
+    joint_armature = { head_1_joint = 0.01 }  # per joint (optional)
     # how far one step may go (optional; unset keys are derived from the leg length)
     step_limits = { forward = 0.3, backward = 0.2, outward = 0.35, inward = 0.16, turn = 0.4 }
 
@@ -207,6 +209,8 @@ class RobotConfig:
     posture: Mapping[str, float] = field(default_factory=dict)  # [rad] nominal joint values
     locked_joints: tuple[str, ...] = ()  # joints held at their posture value
     com_height: float | None = None  # [m] walking COM height (None: the posture's)
+    armature: float | None = None  # [kg·m²] reflected rotor inertia of every joint (None: 0)
+    joint_armature: Mapping[str, float] = field(default_factory=dict)  # [kg·m²] per joint
     step_limits: StepLimits = field(default_factory=StepLimits)  # how far one step may go
 
     def __post_init__(self) -> None:
@@ -241,6 +245,13 @@ class RobotConfig:
                 f"{list(self.sole_offset)}",
             )
             object.__setattr__(self, "sole_offset", offset)
+        object.__setattr__(self, "joint_armature", dict(self.joint_armature))
+        if self.armature is not None:
+            _require(
+                math.isfinite(self.armature) and self.armature >= 0,
+                "armature",
+                f"must be finite and >= 0 [kg·m²], got {self.armature}",
+            )
         posture = dict(self.posture)
         for joint, value in posture.items():
             _require(
@@ -274,7 +285,7 @@ class RobotConfig:
                 for f in dataclasses.fields(self)
                 if f.name not in ("urdf", "step_limits")
                 and getattr(self, f.name) != f.default
-                and not (f.name == "posture" and not self.posture)
+                and not (f.name in ("posture", "joint_armature") and not getattr(self, f.name))
             }
             limits = base.step_limits.merged(self.step_limits)
             return dataclasses.replace(base, urdf=name, step_limits=limits, **given)
@@ -306,6 +317,7 @@ class RobotConfig:
         """Plain data (the TOML table; unset values left out)."""
         out = dataclasses.asdict(self)
         out["posture"] = dict(self.posture)
+        out["joint_armature"] = dict(self.joint_armature)
         out["step_limits"] = self.step_limits.to_dict()
         return {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in out.items() if v is not None
@@ -413,6 +425,8 @@ def _build_cached(key: str) -> Robot:
         posture=dict(c.posture),
         locked_joints=list(c.locked_joints),
         com_height=c.com_height,
+        armature=c.armature or 0.0,
+        joint_armature=dict(c.joint_armature),
         name=data["name"],
     )
 

@@ -87,6 +87,14 @@ pub struct ControllerSettings {
     /// Posture weight added on the joints off the legs (arms, torso, head): they hold their
     /// posture unless the HAM task needs them.
     pub upper_body_weight: f64,
+    /// Joint-limit task gains: a joint within `limit_margin` of a position limit is driven
+    /// back to the margin's edge.
+    pub limit: TaskGains,
+    /// Joint-limit task weight.
+    pub limit_weight: f64,
+    /// Distance from a position limit where the joint-limit task starts [rad or m] (at most a
+    /// quarter of the joint's range).
+    pub limit_margin: f64,
     /// Damping of the stance soles' velocity in the contact constraint [1/s].
     pub contact_damping: f64,
     /// ε of the ‖v̇‖² regularisation.
@@ -112,7 +120,10 @@ impl Default for ControllerSettings {
             base_weight: 1.0,
             posture: TaskGains::critical(5.0),
             posture_weight: 1e-4,
-            upper_body_weight: 1e-1,
+            upper_body_weight: 0.0,
+            limit: TaskGains::critical(20.0),
+            limit_weight: 100.0,
+            limit_margin: 0.05,
             contact_damping: 10.0,
             regularization: 1e-8,
             dt: 1e-3,
@@ -122,18 +133,19 @@ impl Default for ControllerSettings {
 
 impl ControllerSettings {
     /// The gains by task name.
-    pub fn gains(&self) -> [(&'static str, TaskGains); 5] {
+    pub fn gains(&self) -> [(&'static str, TaskGains); 6] {
         [
             ("com", self.com),
             ("ham", self.ham),
             ("swing", self.swing),
             ("base", self.base),
             ("posture", self.posture),
+            ("limit", self.limit),
         ]
     }
 
     /// The weights by name.
-    pub fn weights(&self) -> [(&'static str, f64); 7] {
+    pub fn weights(&self) -> [(&'static str, f64); 9] {
         [
             ("com_weight", self.com_weight),
             ("ham_weight", self.ham_weight),
@@ -141,6 +153,8 @@ impl ControllerSettings {
             ("base_weight", self.base_weight),
             ("posture_weight", self.posture_weight),
             ("upper_body_weight", self.upper_body_weight),
+            ("limit_weight", self.limit_weight),
+            ("limit_margin", self.limit_margin),
             ("contact_damping", self.contact_damping),
         ]
     }
@@ -153,6 +167,7 @@ impl ControllerSettings {
             "swing" => &mut self.swing,
             "base" => &mut self.base,
             "posture" => &mut self.posture,
+            "limit" => &mut self.limit,
             other => return Err(self.unknown(other)),
         };
         *slot = gains;
@@ -168,6 +183,8 @@ impl ControllerSettings {
             "base_weight" => &mut self.base_weight,
             "posture_weight" => &mut self.posture_weight,
             "upper_body_weight" => &mut self.upper_body_weight,
+            "limit_weight" => &mut self.limit_weight,
+            "limit_margin" => &mut self.limit_margin,
             "contact_damping" => &mut self.contact_damping,
             "regularization" => &mut self.regularization,
             other => return Err(self.unknown(other)),
@@ -271,6 +288,18 @@ pub struct ControlOutput {
 /// A sole's state at the current tick: placement, velocity and J̇ v (world-aligned).
 type SoleState = (Se3, Motion, Motion);
 
+/// A one-DoF joint with finite position limits, and the band near them where the joint-limit
+/// task acts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct JointLimit {
+    idx_q: usize,
+    idx_v: usize,
+    /// Lower limit plus the margin.
+    low: f64,
+    /// Upper limit minus the margin.
+    high: f64,
+}
+
 /// The controller: settings, its own dynamics workspace and the integral states.
 pub struct Controller {
     model: Model,
@@ -279,6 +308,7 @@ pub struct Controller {
     foot_bodies: [usize; 2],
     base: usize,
     upper_body: Vec<usize>,
+    limits: Vec<JointLimit>,
     data: Data,
     posture: Vec<f64>,
     com_integral: V3,
@@ -319,6 +349,31 @@ impl Controller {
             .filter(|(i, b)| !leg[*i] && !model.supports(*i, robot.base_body) && b.kind.nv() == 1)
             .map(|(_, b)| b.idx_v)
             .collect();
+        let limits = model
+            .bodies
+            .iter()
+            .filter(|b| {
+                matches!(
+                    b.kind,
+                    crate::dynamics::JointKind::Revolute { .. }
+                        | crate::dynamics::JointKind::Prismatic { .. }
+                ) && b.lower.is_finite()
+                    && b.upper.is_finite()
+                    && b.upper > b.lower
+            })
+            .map(|b| {
+                let margin = settings.limit_margin.min(0.25 * (b.upper - b.lower));
+                JointLimit {
+                    idx_q: b.idx_q,
+                    idx_v: b.idx_v,
+                    low: b.lower + margin,
+                    high: b.upper - margin,
+                }
+            })
+            // A joint whose posture lies in the band (a gripper resting on its stop) keeps
+            // its posture task only.
+            .filter(|l| (l.low..=l.high).contains(&robot.posture[l.idx_q]))
+            .collect();
         let output = ControlOutput {
             tau: vec![0.0; nv - 6],
             acceleration: vec![0.0; nv],
@@ -336,6 +391,7 @@ impl Controller {
             foot_bodies: [robot.soles[0].body, robot.soles[1].body],
             base: robot.base,
             upper_body,
+            limits,
             data: Data::new(model),
             posture: robot.posture.clone(),
             com_integral: V3::zeros(),
@@ -402,15 +458,33 @@ impl Controller {
         Ok(())
     }
 
-    /// One tick: joint torques that realise the targets at state (q, v).
+    /// One tick: joint torques that realise the targets at state (q, v). The steps: measure
+    /// the state's kinematics, assemble the tasks, add the stance constraints, solve for v̇,
+    /// then split the reaction over the feet and take τ from the RNEA.
     pub fn compute(&mut self, q: &[f64], v: &[f64], targets: &Targets) -> Result<&ControlOutput> {
         self.check(q, v, targets)?;
-        let model = &self.model;
-        let nv = model.nv;
-        let mass = model.mass();
-        let data = &mut self.data;
+        let now = self.measure(q, v);
+        let (com_error, ham_error) = self.add_tasks(q, v, targets, &now);
+        let stance = [targets.feet[0].contact, targets.feet[1].contact];
+        let nc = self.add_contacts(stance, &now);
+        let vdot = self.kkt.solve(nc)?;
+        self.output.acceleration.copy_from_slice(vdot);
+        self.torques(q, v, stance, &now)?;
+        // Integral states.
+        let dt = self.settings.dt;
+        self.com_integral += com_error * dt;
+        for (integral, error) in self.ham_integral.iter_mut().zip(ham_error) {
+            *integral += error * dt;
+        }
+        Ok(&self.output)
+    }
 
-        // Velocity-product terms (a = 0): Ȧ_g v and the soles' J̇ v, then the state itself.
+    /// The kinematics of (q, v) the tasks need: velocity-product terms (a = 0: Ȧ_g v, the
+    /// soles' and the base's J̇ v), their placements and velocities, the COM and the centroidal
+    /// momentum; A_g and the Jacobians into the workspace.
+    fn measure(&mut self, q: &[f64], v: &[f64]) -> Measured {
+        let model = &self.model;
+        let data = &mut self.data;
         let h_bias = centroidal_map_dot_v(model, data, q, v);
         let sole = |f: usize| -> SoleState {
             (
@@ -419,8 +493,8 @@ impl Controller {
                 frame_classical_acceleration(model, data, f, Reference::LocalWorldAligned),
             )
         };
-        let feet_now = [sole(self.feet[0]), sole(self.feet[1])];
-        let (base_now, base_velocity, base_bias) = sole(self.base);
+        let feet = [sole(self.feet[0]), sole(self.feet[1])];
+        let base = sole(self.base);
         let (h, _) = centroidal_momentum(model, data);
         let com = centroidal_map(model, data, q, &mut self.ag);
         for (i, &f) in self.feet.iter().enumerate() {
@@ -439,19 +513,41 @@ impl Controller {
             Reference::LocalWorldAligned,
             &mut self.base_jacobian,
         );
-        let com_vel = h.lin / mass;
-        let ham = [h.ang.x, h.ang.y];
+        Measured {
+            h_bias,
+            feet,
+            base,
+            com,
+            com_velocity: h.lin / model.mass(),
+            ham: [h.ang.x, h.ang.y],
+        }
+    }
 
+    /// The weighted least-squares tasks: COM, HAM, base orientation, swing soles, posture,
+    /// joint limits and the ε regularisation. Returns the COM and HAM errors (for the
+    /// integral terms).
+    fn add_tasks(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        targets: &Targets,
+        now: &Measured,
+    ) -> (V3, [f64; 2]) {
+        let nv = self.model.nv;
+        let mass = self.model.mass();
         let s = &self.settings;
         let kkt = &mut self.kkt;
         kkt.clear();
         let rows = &mut self.rows;
+        let h_bias = &now.h_bias;
 
         // COM: J = A_g[0:3] / M, bias Ȧ_g v / M.
         let [r_d, rd_d, rdd_d] = targets.com;
-        let e = r_d - com;
-        let com_acc =
-            rdd_d + (rd_d - com_vel) * s.com.kv + e * s.com.kp + self.com_integral * s.com.ki;
+        let e = r_d - now.com;
+        let com_acc = rdd_d
+            + (rd_d - now.com_velocity) * s.com.kv
+            + e * s.com.kp
+            + self.com_integral * s.com.ki;
         for (dst, a) in rows[..3 * nv].iter_mut().zip(&self.ag[..3 * nv]) {
             *dst = a / mass;
         }
@@ -468,7 +564,7 @@ impl Controller {
             let [h_d, hd_d] = targets.ham;
             let mut target = [0.0; 2];
             for a in 0..2 {
-                ham_error[a] = h_d[a] - ham[a];
+                ham_error[a] = h_d[a] - now.ham[a];
                 let bias = if a == 0 { h_bias.ang.x } else { h_bias.ang.y };
                 target[a] =
                     hd_d[a] + s.ham.kv * ham_error[a] + s.ham.kp * self.ham_integral[a] - bias;
@@ -478,6 +574,7 @@ impl Controller {
 
         // Base orientation: the angular rows of its frame Jacobian.
         let (rot_d, omega_d, omega_dot_d) = targets.base;
+        let (base_now, base_velocity, base_bias) = &now.base;
         let base_acc = omega_dot_d
             + (omega_d - base_velocity.ang) * s.base.kv
             + log3(&(rot_d * base_now.rot.transpose())) * s.base.kp
@@ -493,7 +590,7 @@ impl Controller {
             if foot.contact {
                 continue;
             }
-            let (x, vel, bias) = &feet_now[i];
+            let (x, vel, bias) = &now.feet[i];
             let dp = foot.placement.trans - x.trans;
             let dr = log3(&(foot.placement.rot * x.rot.transpose()));
             let lin = foot.acceleration.lin
@@ -508,9 +605,8 @@ impl Controller {
             kkt.add_task(&self.foot_jacobians[i], &target, s.swing_weight);
         }
 
-        // Posture (joints only, towards the configuration at reset), stronger off the legs,
-        // and the ε regularisation.
-        difference(model, q, &self.posture, &mut self.posture_error);
+        // Posture (joints only, towards the configuration at reset), stronger off the legs.
+        difference(&self.model, q, &self.posture, &mut self.posture_error);
         for (c, (e, vc)) in self.posture_error.iter().zip(v).enumerate().skip(6) {
             kkt.add_diagonal(c, s.posture.kp * e - s.posture.kv * vc, s.posture_weight);
         }
@@ -520,31 +616,60 @@ impl Controller {
                 kkt.add_diagonal(c, acc, s.upper_body_weight);
             }
         }
+        // Joint limits: a joint inside the margin band is driven back to its edge, with a
+        // weight growing from 0 at the edge (no jump when it enters) to `limit_weight` at the
+        // limit itself.
+        if s.limit_weight > 0.0 && s.limit_margin > 0.0 {
+            for l in &self.limits {
+                let x = q[l.idx_q];
+                let edge = if x > l.high {
+                    l.high
+                } else if x < l.low {
+                    l.low
+                } else {
+                    continue;
+                };
+                let depth = ((x - edge).abs() / s.limit_margin).min(1.0);
+                let acc = s.limit.kp * (edge - x) - s.limit.kv * v[l.idx_v];
+                kkt.add_diagonal(l.idx_v, acc, s.limit_weight * depth * depth);
+            }
+        }
         for c in 0..nv {
             kkt.add_diagonal(c, 0.0, s.regularization);
         }
+        (e, ham_error)
+    }
 
-        // Stance soles as constraints: Jc v̇ = −J̇c v − k_c Jc v.
-        let stance = [targets.feet[0].contact, targets.feet[1].contact];
+    /// The stance soles as hard constraints, Jc v̇ = −J̇c v − k_c Jc v; returns their rows.
+    fn add_contacts(&mut self, stance: [bool; 2], now: &Measured) -> usize {
+        let nv = self.model.nv;
+        let damping = self.settings.contact_damping;
+        let kkt = &mut self.kkt;
         let mut nc = 0;
-        for i in 0..2 {
-            if !stance[i] {
+        for ((standing, (_, vel, bias)), jacobian) in
+            stance.iter().zip(&now.feet).zip(&self.foot_jacobians)
+        {
+            if !standing {
                 continue;
             }
-            let (_, vel, bias) = &feet_now[i];
             let (b, w) = (bias.to_array(), vel.to_array());
-            kkt.constraints[nc * nv..(nc + 6) * nv].copy_from_slice(&self.foot_jacobians[i]);
+            kkt.constraints[nc * nv..(nc + 6) * nv].copy_from_slice(jacobian);
             for r in 0..6 {
-                kkt.constraint_rhs[nc + r] = -b[r] - s.contact_damping * w[r];
+                kkt.constraint_rhs[nc + r] = -b[r] - damping * w[r];
             }
             nc += 6;
         }
-        let vdot = kkt.solve(nc)?;
-        self.output.acceleration.copy_from_slice(vdot);
-        let vdot = &self.output.acceleration;
+        nc
+    }
 
-        // Total reaction from the centroidal equations: ḣ = A_g v̇ + Ȧ_g v = f_c + M g.
-        let mut hdot = h_bias.to_array();
+    /// From the solved v̇ (in `output.acceleration`): the total reaction (ḣ = A_g v̇ + Ȧ_g v =
+    /// f_c + M g), its split over the stance feet, and τ from the RNEA with those wrenches.
+    fn torques(&mut self, q: &[f64], v: &[f64], stance: [bool; 2], now: &Measured) -> Result<()> {
+        let model = &self.model;
+        let nv = model.nv;
+        let mass = model.mass();
+        let vdot = &self.output.acceleration;
+        let mut hdot = now.h_bias.to_array();
         for (r, x) in hdot.iter_mut().enumerate() {
             *x += self.ag[r * nv..(r + 1) * nv]
                 .iter()
@@ -554,8 +679,9 @@ impl Controller {
         }
         let force = V3::new(hdot[0], hdot[1], hdot[2]) - model.gravity * mass;
         let moment_com = V3::new(hdot[3], hdot[4], hdot[5]);
-        let soles = [feet_now[0].0.trans, feet_now[1].0.trans];
-        let split = split_reaction(force, moment_com, com, soles, stance);
+        let soles = [now.feet[0].0.trans, now.feet[1].0.trans];
+        let split = split_reaction(force, moment_com, now.com, soles, stance);
+        let data = &mut self.data;
         self.external.fill(Force::zero());
         for i in 0..2 {
             let w = split.wrenches[i];
@@ -570,7 +696,6 @@ impl Controller {
             };
             self.external[body] += data.o_m_i[body].inv_act_force(&world);
         }
-
         rnea(
             model,
             data,
@@ -580,15 +705,14 @@ impl Controller {
             Some(&self.external),
             Gravity::Included,
         );
-        let base_residual = data.out[..6].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         let out = &mut self.output;
+        out.base_residual = data.out[..6].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         out.tau.copy_from_slice(&data.out[6..nv]);
         out.wrenches = split.wrenches;
         out.zmp = split.zmp;
-        out.com = com;
-        out.com_velocity = com_vel;
-        out.ham = ham;
-        out.base_residual = base_residual;
+        out.com = now.com;
+        out.com_velocity = now.com_velocity;
+        out.ham = now.ham;
         if out.tau.iter().any(|x| !x.is_finite()) {
             return Err(Error::NotConverged {
                 what: "whole-body inverse dynamics (non-finite torques)",
@@ -596,14 +720,18 @@ impl Controller {
                 change: f64::NAN,
             });
         }
-
-        // Integral states.
-        self.com_integral += e * s.dt;
-        for (integral, error) in self.ham_integral.iter_mut().zip(ham_error) {
-            *integral += error * s.dt;
-        }
-        Ok(&self.output)
+        Ok(())
     }
+}
+
+/// What [`Controller::measure`] gives the tasks.
+struct Measured {
+    h_bias: Force,
+    feet: [SoleState; 2],
+    base: SoleState,
+    com: V3,
+    com_velocity: V3,
+    ham: [f64; 2],
 }
 
 #[cfg(test)]

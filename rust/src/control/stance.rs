@@ -76,8 +76,10 @@ pub struct StanceSolution {
     pub residual: f64,
 }
 
-/// Why a solve failed: the residual left and the joints that ended at a limit.
-#[derive(Debug, Clone, PartialEq)]
+/// Why a solve failed: the residual left and the joints that ended at a limit (typed, so that
+/// callers add their context — the sample, the time — to the message).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}", self.describe())]
 pub struct StanceFailure {
     /// Largest task residual [m or rad].
     pub residual: f64,
@@ -121,8 +123,9 @@ pub struct StanceSolver {
 
 /// Largest change of one coordinate in a Newton step [rad or m] (a trust region).
 const MAX_STEP: f64 = 0.2;
-/// The posture term has settled when its null-space step is below this [rad].
-const POSTURE_TOLERANCE: f64 = 1e-8;
+/// The posture term has settled when its null-space step is below this [rad] (a micro-radian:
+/// far below anything the momentum feels).
+const POSTURE_TOLERANCE: f64 = 1e-6;
 
 impl StanceSolver {
     /// A solver of `tasks` on `model` holding the free joints at `posture` (nq).

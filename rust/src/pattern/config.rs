@@ -3,7 +3,7 @@
 use crate::error::Result;
 use crate::invalid;
 
-use super::models::{GENERAL_NU, GENERAL_NX, TABLE_CART_NU, TABLE_CART_NX};
+use super::layout::{StateLayout, GENERAL, TABLE_CART};
 
 /// Longest preview horizon accepted (samples). 10⁵ samples is 500 s at 5 ms, far past any
 /// useful preview; the bound keeps a typo such as 10⁹ from allocating gigabytes.
@@ -38,20 +38,22 @@ impl ModelKind {
         }
     }
 
+    /// Where r, ṙ, r̈, H, Ḣ sit in this model's state (the one definition of the layout).
+    pub fn layout(self) -> &'static StateLayout {
+        match self {
+            Self::TableCart => &TABLE_CART,
+            Self::General => &GENERAL,
+        }
+    }
+
     /// State dimension nx.
     pub fn nx(self) -> usize {
-        match self {
-            Self::TableCart => TABLE_CART_NX,
-            Self::General => GENERAL_NX,
-        }
+        self.layout().nx
     }
 
     /// Input dimension nu.
     pub fn nu(self) -> usize {
-        match self {
-            Self::TableCart => TABLE_CART_NU,
-            Self::General => GENERAL_NU,
-        }
+        self.layout().nu
     }
 }
 
@@ -66,10 +68,12 @@ pub struct GeneratorConfig {
     pub com_height: f64,
     /// Gravity g [m/s²].
     pub gravity: f64,
-    /// Total mass M [kg] (general model; unused by the table-cart model).
+    /// Total mass M [kg] (general model; unused by the table-cart model, which takes NaN for
+    /// "not given").
     pub mass: f64,
-    /// Preview horizon N_L [samples].
-    pub preview_steps: usize,
+    /// Preview horizon N_L [samples]; `None` previews to the end of the reference and beyond
+    /// (N_L → ∞, the reference held at its last value).
+    pub preview_steps: Option<usize>,
     /// ZMP-error weight Q_e, (2, 2).
     pub q_e: [f64; 4],
     /// Weight on ΔX, (nx, nx). `None`: zero for the table-cart model and
@@ -82,9 +86,9 @@ pub struct GeneratorConfig {
 }
 
 impl GeneratorConfig {
-    /// The paper's defaults for `model`: Δt = 5 ms, Q_e = I, R = 10⁻⁶ I, λ_H = 10, z_c = 0.3 m,
-    /// M = 16.424 kg, g = 9.81 m/s², two 1 s steps of preview (N_L = 400).
-    pub fn paper(model: ModelKind) -> Self {
+    /// The paper's settings for `model` and a robot of `mass` [kg]: Δt = 5 ms, Q_e = I,
+    /// R = 10⁻⁶ I, λ_H = 10, z_c = 0.3 m, g = 9.81 m/s², two 1 s steps of preview (N_L = 400).
+    pub fn paper(model: ModelKind, mass: f64) -> Self {
         let nu = model.nu();
         let mut r = vec![0.0; nu * nu];
         for i in 0..nu {
@@ -95,8 +99,8 @@ impl GeneratorConfig {
             dt: 0.005,
             com_height: 0.3,
             gravity: 9.81,
-            mass: 16.424,
-            preview_steps: 400,
+            mass,
+            preview_steps: Some(400),
             q_e: [1.0, 0.0, 0.0, 1.0],
             q_x: None,
             lambda_h: 10.0,
@@ -111,8 +115,8 @@ impl GeneratorConfig {
             return q.clone();
         }
         let mut q = vec![0.0; nx * nx];
-        if self.model == ModelKind::General {
-            for i in 4..6 {
+        if let Some(h) = self.model.layout().ham {
+            for i in StateLayout::pair(h) {
                 q[i * nx + i] = self.lambda_h;
             }
         }
@@ -133,12 +137,16 @@ impl GeneratorConfig {
         positive("dt", self.dt, "s")?;
         positive("com_height", self.com_height, "m")?;
         positive("gravity", self.gravity, "m/s²")?;
-        positive("mass", self.mass, "kg")?;
-        if self.preview_steps == 0 || self.preview_steps > MAX_PREVIEW_STEPS {
-            return Err(invalid!(
-                "preview_steps must be in 1..={MAX_PREVIEW_STEPS} samples, got {}",
-                self.preview_steps
-            ));
+        if self.model == ModelKind::General || !self.mass.is_nan() {
+            positive("mass", self.mass, "kg")?;
+        }
+        if let Some(n_l) = self.preview_steps {
+            if n_l == 0 || n_l > MAX_PREVIEW_STEPS {
+                return Err(invalid!(
+                    "preview_steps must be in 1..={MAX_PREVIEW_STEPS} samples (or None for an \
+                     infinite preview), got {n_l}"
+                ));
+            }
         }
         if !self.lambda_h.is_finite() || self.lambda_h < 0.0 {
             return Err(invalid!(

@@ -10,6 +10,7 @@
 //! * [`plan`]: what the loop follows (ZMP reference, known momentum, sole trajectories).
 //! * [`options`]: feedback and fall settings.
 //! * [`support`]: the support polygon and the distance to its edge.
+//! * [`reach`]: the plan checked against the robot's kinematics before the walk starts.
 //! * [`replan`]: new footsteps mid-walk ([`walk_replanning`]).
 
 pub mod fall;
@@ -17,6 +18,7 @@ pub mod feedback;
 pub mod log;
 pub mod options;
 pub mod plan;
+pub mod reach;
 pub mod replan;
 pub mod support;
 
@@ -36,7 +38,7 @@ use crate::dynamics::spatial::{M3, V3};
 use crate::dynamics::Data;
 use crate::error::{Error, Result};
 use crate::invalid;
-use crate::pattern::{Generator, ModelKind, PatternSample};
+use crate::pattern::Generator;
 use crate::robot::Robot;
 use crate::sim::Simulator;
 
@@ -82,28 +84,6 @@ pub fn nominal_base(robot: &Robot) -> M3 {
     let mut data = Data::new(&robot.model);
     placements(&robot.model, &mut data, &robot.posture);
     frame_placement(&robot.model, &data, robot.base).rot
-}
-
-/// The pattern at `tau` [s] after its sample: COM position, velocity and acceleration, HAM and
-/// its rate (zero for the table-cart model).
-fn pattern_at(sample: &PatternSample, general: bool, tau: f64) -> ([V3; 3], [[f64; 2]; 2]) {
-    let x = &sample.state;
-    let u = &sample.input;
-    let (acc0, ham0, hamd0) = if general { (6, 4, 8) } else { (4, 0, 0) };
-    let mut com_t = [V3::zeros(); 3];
-    let mut ham_t = [[0.0; 2]; 2];
-    for a in 0..2 {
-        let (r, rd, rdd, j) = (x[a], x[2 + a], x[acc0 + a], u[a]);
-        com_t[0][a] = r + rd * tau + rdd * tau * tau / 2.0 + j * tau * tau * tau / 6.0;
-        com_t[1][a] = rd + rdd * tau + j * tau * tau / 2.0;
-        com_t[2][a] = rdd + j * tau;
-        if general {
-            let (h, hd, w) = (x[ham0 + a], x[hamd0 + a], u[2 + a]);
-            ham_t[0][a] = h + hd * tau + w * tau * tau / 2.0;
-            ham_t[1][a] = hd + w * tau;
-        }
-    }
-    (com_t, ham_t)
 }
 
 /// The loop's periods: simulator steps per generator sample, checked.
@@ -189,11 +169,12 @@ pub fn walk_replanning(
     plan.check(ratio)?;
     let sim_dt = sim.settings().dt;
     let gen_dt = generator.gains().config.dt;
-    let general = generator.gains().config.model == ModelKind::General;
     let mut n_s = plan.len() * ratio;
-    let mut plan = Cow::Borrowed(plan);
 
-    // Start: standing, generator at rest over p_d(0).
+    // Reachable? Then start: standing, generator at rest over p_d(0).
+    let base_nominal = nominal_base(robot);
+    reach::check_reachable(robot, generator, plan, ratio, sim_dt, &base_nominal)?;
+    let mut plan = Cow::Borrowed(plan);
     let q0 = initial_configuration(robot, &plan, options.initial_penetration)?;
     sim.reset(&q0, None)?;
     controller.reset(&q0)?;
@@ -204,7 +185,6 @@ pub fn walk_replanning(
     online.reset(Some(&x0), [0.0; 2], true)?;
     online.push(&plan.zmp_ref, plan.zmp_offset.as_deref())?;
 
-    let base_nominal = nominal_base(robot);
     let mut data = Data::new(model);
     let mut log = WalkLog::with_capacity(sim_dt, n_s, nq, nv);
     let mut feedback = Feedback::new(options.feedback, sim_dt);
@@ -220,6 +200,7 @@ pub fn walk_replanning(
     let mut polygon_key = None;
     let size = robot.soles[0].size;
     let (mut q, mut v) = (vec![0.0; nq], vec![0.0; nv]);
+    log.limit_excess = vec![0.0; model.bodies.len() - 1];
 
     let mut last_zmp = [f64::NAN; 2];
     let mut n = 0;
@@ -271,7 +252,9 @@ pub fn walk_replanning(
             .as_ref()
             .ok_or_else(|| Error::Internal("no generator sample".into()))?;
         let tau = (n % ratio) as f64 * sim_dt;
-        let (mut com_t, mut ham_t) = pattern_at(pat, general, tau);
+        let point = pat.at(tau);
+        let mut com_t = point.com.map(|[x, y]| V3::new(x, y, 0.0));
+        let mut ham_t = point.ham;
         let known = plan.known_ham(k, tau / gen_dt);
         for a in 0..2 {
             ham_t[0][a] += known[0][a];
@@ -335,6 +318,12 @@ pub fn walk_replanning(
         } else {
             f64::NAN
         };
+        for (b, excess) in model.bodies.iter().skip(1).zip(log.limit_excess.iter_mut()) {
+            if b.kind.nq() == 1 {
+                let x = q[b.idx_q];
+                *excess = excess.max(b.lower - x).max(x - b.upper);
+            }
+        }
         placements(model, &mut data, &q);
         let base_tilt = tilt(
             &frame_placement(model, &data, robot.base).rot,
