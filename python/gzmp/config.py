@@ -80,6 +80,7 @@ _NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")  # names output files
 FEEDBACK_MODES = ("off", "raw", "filtered")
 FOOT_CONTACTS = ("sole", "urdf")
 COLLISIONS = ("none", "all")
+EFFORT_LIMITS = ("clamp", "error", "ignore")
 
 
 def _require(ok: bool, key: str, message: str) -> None:
@@ -223,12 +224,18 @@ class WalkConfig:
     outside_support_limit: float = 0.1  # [s] ZMP off the planned support (or no contact): a fall
     foot_contact: str = "sole"  # "sole": boxes of the robot's sole size; "urdf": its foot shapes
     collisions: str = "none"  # the rest of the robot vs the ground: "none" or "all" (URDF)
+    effort_limit: str = "clamp"  # a torque beyond the URDF's effort: "clamp", "error", "ignore"
 
     def __post_init__(self) -> None:
         _require(
             self.foot_contact in FOOT_CONTACTS,
             "foot_contact",
             f"must be one of {', '.join(map(repr, FOOT_CONTACTS))}, got {self.foot_contact!r}",
+        )
+        _require(
+            self.effort_limit in EFFORT_LIMITS,
+            "effort_limit",
+            f"must be one of {', '.join(map(repr, EFFORT_LIMITS))}, got {self.effort_limit!r}",
         )
         _require(
             self.collisions in COLLISIONS,

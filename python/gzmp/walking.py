@@ -149,6 +149,7 @@ def run_experiment(
         feet=simulated_feet(robot, w.foot_contact),
         collisions=w.collisions,
         armature=robot.model.armature,
+        effort_limit=w.effort_limit,
     )
     if w.push.force:
         force = [w.push.force * np.cos(w.push.angle), w.push.force * np.sin(w.push.angle), 0.0]
