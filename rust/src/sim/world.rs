@@ -315,6 +315,13 @@ pub fn build(model: &Model, settings: &SimSettings) -> Result<RobotWorld> {
             "the simulator needs a floating-base model (load it with floating_base=True)"
         ));
     }
+    if model.bodies.len() < 2 {
+        return Err(crate::invalid!(
+            "the simulator needs a model with at least one joint (rapier's multibody): {:?} is \
+             a single rigid body (every joint locked?)",
+            model.name
+        ));
+    }
     let mut world = PhysicsWorld::new();
     world.gravity = to_glam(&settings.gravity);
     let params = &mut world.integration_parameters;
