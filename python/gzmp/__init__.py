@@ -44,9 +44,9 @@ from gzmp.footsteps import FootstepPlan, paper_walk
 
 _SUBMODULES = (
     "animation", "bench", "cli", "config", "experiments", "footsteps", "plotting", "prediction",
-    "progress", "scenario", "sweeps", "tuning", "walking",
+    "progress", "scenario", "studies", "sweeps", "tuning", "walking",
 )  # fmt: skip
-_FUNCTIONS = {"sweep": "gzmp.sweeps", "tune": "gzmp.tuning"}
+_FUNCTIONS = {"sweep": "gzmp.studies", "tune": "gzmp.studies"}
 
 
 def __getattr__(name: str) -> object:

@@ -13,6 +13,7 @@ Configuration files: :mod:`gzmp.config`; examples under ``examples/``.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -120,10 +121,10 @@ def _bench(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     import pathlib
 
-    from gzmp import plotting, sweeps
+    from gzmp import plotting, studies
 
-    spec = sweeps.load_spec(args.file)
-    rows = sweeps.sweep(
+    spec = studies.load_spec(args.file)
+    rows = studies.sweep(
         spec["base"],
         spec["grid"],
         random=spec["random"],
@@ -152,16 +153,15 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from gzmp import config, sweeps, tuning
+    from gzmp import config, studies
 
-    spec = sweeps.load_spec(args.file)
+    spec = studies.load_spec(args.file)
     t = dict(spec["tune"])
-    known = {"space", "seeds", "trials", "ham_bound", "study_name", "sampler_seed"}
-    config.refuse_unknown(t, known, args.file, "tune")
+    config.refuse_unknown(t, set(studies.TUNE_KEYS), args.file, "tune")
     for key in ("seeds", "trials", "ham_bound"):
         if getattr(args, key) is not None:
             t[key] = getattr(args, key)
-    result = tuning.tune(
+    result = studies.tune(
         spec["base"],
         out=args.out,
         backend=args.backend,
@@ -340,8 +340,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GzmpError as e:
         # the caller's mistakes (ValueError subclasses) exit 2, like argparse's; others 1
         parser.exit(2 if isinstance(e, ValueError) else 1, f"gzmp: error: {e}\n")
-    except KeyboardInterrupt:
-        parser.exit(130, "gzmp: interrupted\n")
+    except KeyboardInterrupt as e:
+        # Ctrl-C or SIGTERM (sweep, tune: the message says what was kept and how to resume);
+        # 128 + the signal, as a shell reports a process the signal ended
+        signum = getattr(e, "signum", signal.SIGINT)
+        parser.exit(128 + signum, f"gzmp: {str(e) or 'interrupted'}\n")
 
 
 if __name__ == "__main__":
