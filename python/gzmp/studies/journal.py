@@ -137,10 +137,10 @@ class Journal:
         self._file.flush()
         os.fsync(self._file.fileno())
 
-    def append(self, row: Mapping[str, Any]) -> None:
+    def append(self, row: dict[str, Any]) -> None:
         """Writes ``row`` and syncs it to disk."""
         self._write([json.dumps(jsonable(row.get(c))) for c in self.columns])
-        self.done[row["run_id"]] = dict(row)
+        self.done[row["run_id"]] = row
 
     def close(self) -> None:
         self._file.close()
