@@ -318,6 +318,16 @@ def test_a_script_without_a_main_guard_is_not_rerun_by_the_workers(
     assert text.count("the script ran") == 1 and "2 rows" in text
 
 
+def test_a_bug_in_a_worker_is_raised_with_its_traceback(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the hook with an unknown "how" raises a ValueError in the worker: not a gzmp error, so
+    # not a row but the caller's exception (as an exception in the parent would be)
+    monkeypatch.setenv("GZMP_TEST_CRASH", json.dumps({"on": {}, "how": "nonsense"}))
+    with pytest.raises(ValueError, match="unknown how") as info:
+        studies.sweep({"plan": {"n_steps": 1}}, {"generator.lambda_h": [1.0]}, workers=1)
+    assert "in the worker process" in str(info.value.__cause__)
+    assert "_crash_if_asked" in str(info.value.__cause__)
+
+
 def test_a_folder_in_use_is_refused(tmp_path: pathlib.Path) -> None:
     from gzmp.studies.journal import FolderLock
 

@@ -37,10 +37,12 @@ CRASH_ENV = "GZMP_TEST_CRASH"
 """Test hook (see :func:`run_one`); unset in normal use."""
 
 BOOT = (
+    "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
     "import json, sys; sys.path[:] = json.loads(sys.argv[1]); "
     "from gzmp.studies._worker import main; sys.exit(main(sys.argv[2:]))"
 )
-"""The worker's ``python -c`` program: the parent's import path, then :func:`main`."""
+"""The worker's ``python -c`` program: SIGINT ignored from the start (before the imports), the
+parent's import path, then :func:`main`."""
 
 _PR_SET_PDEATHSIG = 1
 
@@ -126,7 +128,7 @@ def _portable(e: BaseException) -> BaseException:
 def main(argv: list[str]) -> int:
     alive_fd, conn_fd, parent = (int(a) for a in argv)
     _die_with_parent(parent)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # again, for a main() called otherwise
     threading.Thread(target=_watch_parent, args=(alive_fd,), daemon=True).start()
     conn = Connection(conn_fd)
     conn.send(("ready",))
@@ -141,8 +143,10 @@ def main(argv: list[str]) -> int:
         elif msg[0] == "run":
             _, task, overrides = msg
             try:
-                row = run_one(base, overrides)
+                reply = ("row", task, run_one(base, overrides))
             except Exception as e:
-                conn.send(("raise", task, _portable(e), traceback.format_exc()))
-            else:
-                conn.send(("row", task, row))
+                reply = ("raise", task, _portable(e), traceback.format_exc())
+            try:
+                conn.send(reply)
+            except OSError:
+                return 0  # the parent abandoned this walk
