@@ -396,15 +396,19 @@ def test_killed_tuning_leaves_no_process_and_the_rerun_runs_only_the_missing(
     assert len(after) == trials + states.get("RUNNING", 0)
 
 
-def test_interrupted_tuning_exits_130_and_keeps_its_trials(
-    tmp_path: pathlib.Path, launch: Callable[..., Launched]
+@pytest.mark.parametrize(
+    ("sig", "target", "status"),
+    [(signal.SIGINT, "group", 130), (signal.SIGTERM, "parent", 143)],
+)
+def test_interrupted_tuning_exits_cleanly_and_keeps_its_trials(
+    tmp_path: pathlib.Path, launch: Callable[..., Launched], sig: int, target: str, status: int
 ) -> None:
     pytest.importorskip("optuna")
     out = tmp_path / "o"
     study = launch("tune", tune_file(tmp_path, 6), "--out", str(out), "--workers", "2")
     wait_for(lambda: study_states(out / "study.db").get("COMPLETE", 0) >= 1, 120)
-    os.killpg(study.pgid, signal.SIGINT)
-    assert study.wait(timeout=30) == 130, study.stderr
+    (os.killpg if target == "group" else os.kill)(study.pgid, sig)
+    assert study.wait(timeout=30) == status, study.stderr
     assert "tuning interrupted" in study.stderr and "run the same study again" in study.stderr
     wait_for(lambda: not group_members(study.pgid), timeout=5)
     states = study_states(out / "study.db")
