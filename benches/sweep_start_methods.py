@@ -7,7 +7,9 @@ and gzmp's own workers (``subprocess``, fork + exec of a fixed entry point).
 For each: whether a worker deadlocks on a lock that another thread of the parent held when the
 worker was started (a thread holds it for 1.5 s; the worker waits up to 3 s), the threads the
 parent already has (numpy's OpenBLAS pool starts one at import: "fork before any thread" is not
-available to a process that imported numpy), the time to the first row and runs/s.
+available to a process that imported numpy), the start-up cost alone (pool creation to the row
+of an invalid run, which needs no walk; best of ``--startups``), and with walks the time to the
+first row and runs/s.
 """
 
 from __future__ import annotations
@@ -63,6 +65,24 @@ def _pool_rows(method: str, workers: int, base: dict, runs: list[dict]) -> tuple
     return first or 0.0, time.perf_counter() - t0
 
 
+INVALID = {"plan.n_steps": 0}  # a row with an error at once: no walk
+
+
+def _startup(method: str) -> float:
+    """Seconds from creating a 1-worker pool to the row of an invalid run."""
+    t0 = time.perf_counter()
+    if method == "gzmp":
+        with Backend("local", 1) as pool:
+            assert next(iter(pool.unordered({}, [INVALID])))["error"]
+            return time.perf_counter() - t0
+    ctx = multiprocessing.get_context(method)
+    if method == "forkserver":
+        ctx.set_forkserver_preload(["gzmp.studies"])
+    with ProcessPoolExecutor(1, mp_context=ctx) as pool:
+        assert pool.submit(evaluate, {}, INVALID).result()["error"]
+        return time.perf_counter() - t0
+
+
 def _gzmp_rows(workers: int, base: dict, runs: list[dict]) -> tuple[float, float]:
     t0 = time.perf_counter()
     first = None
@@ -78,6 +98,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=8)
     parser.add_argument("--steps", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--startups", type=int, default=10)
     args = parser.parse_args()
     base = {"plan": {"n_steps": args.steps}, "walk": {"disturbance": {"amplitude": 8.0}}}
     runs = plan_runs({"walk.disturbance.seed": list(range(args.runs))})
@@ -87,7 +108,7 @@ def main() -> None:
     )
     for method in ("fork", "forkserver", "spawn", "gzmp"):
         probe = "no deadlock (fork + exec)" if method == "gzmp" else _lock_probe(method)
-        cells = []
+        cells = [f"start-up {min(_startup(method) for _ in range(args.startups)):.3f} s"]
         for workers in (1, 2):
             if method == "gzmp":
                 times = [_gzmp_rows(workers, base, runs) for _ in range(args.repeat)]
