@@ -10,6 +10,8 @@ import gzmp
 from gzmp import config, errors, walking
 from gzmp.prediction import plan_with_predicted_momentum
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 
 def test_the_hierarchy() -> None:
     caller = (
@@ -30,16 +32,20 @@ def test_the_hierarchy() -> None:
     for cls in faults:
         assert issubclass(cls, errors.GzmpError) and issubclass(cls, RuntimeError), cls
         assert not issubclass(cls, ValueError), cls
-    assert set(errors.__all__) == {c.__name__ for c in (*caller, *faults, errors.GzmpError)}
-    for cls in (*caller, *faults, errors.GzmpError):
+    warned = (errors.ConfigWarning, errors.ModelWarning)  # tolerated, not errors
+    for cls in warned:
+        assert issubclass(cls, UserWarning) and not issubclass(cls, errors.GzmpError), cls
+    everything = (*caller, *faults, *warned, errors.GzmpError)
+    assert set(errors.__all__) == {c.__name__ for c in everything}
+    for cls in everything:
         assert getattr(gzmp, cls.__name__) is cls  # importable from gzmp too
 
 
 def test_invalid_argument_names_the_argument() -> None:
     with pytest.raises(errors.InvalidArgumentError, match="dt"):
-        gzmp.Generator("general", dt=-0.005)
+        gzmp.Generator("general", dt=-0.005, mass=M)
     with pytest.raises(errors.InvalidArgumentError, match=r"zmp_ref.*\(N, 2\)"):
-        gzmp.Generator("general").run(np.zeros((5, 3)))
+        gzmp.Generator("general", mass=M).run(np.zeros((5, 3)))
 
 
 def test_config_error_names_file_table_and_key(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -51,7 +57,7 @@ def test_config_error_names_file_table_and_key(tmp_path) -> None:  # type: ignor
 
 def test_no_stabilizing_solution_names_the_mode_and_the_weight() -> None:
     with pytest.raises(errors.NoStabilizingSolutionError, match=r"ΔH_y.*lambda_h > 0"):
-        gzmp.Generator("general", lambda_h=0.0)
+        gzmp.Generator("general", lambda_h=0.0, mass=M)
 
 
 def test_invalid_model_names_the_link() -> None:
@@ -70,17 +76,17 @@ def test_empty_queue_says_what_to_do() -> None:
 
 
 def test_not_converged_names_max_passes() -> None:
-    gen = gzmp.Generator("general", com_height=0.27)
+    gen = gzmp.Generator("general", com_height=0.27, mass=M)
     with pytest.raises(errors.NotConvergedError, match="max_passes = 1"):
         plan_with_predicted_momentum(
-            gzmp.models.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1
+            gzmp.robots.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1
         )
 
 
 def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
     model = gzmp.models.biped12()
     q0 = walking.run("table_cart", n_steps=1)[0]["q"][0]
-    sim = gzmp.Simulator(model)
+    sim = gzmp.Simulator(model, effort_limit="ignore")  # 1e9 N·m is beyond every limit
     sim.reset(q0)
     with pytest.raises(errors.SimulationDivergedError, match=r"at step 1, t = 0\.0010 s"):
         sim.step(np.full(12, 1e9))
@@ -91,10 +97,7 @@ def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
 
 
 def test_robot_fell_carries_time_reason_and_log() -> None:
-    exp = walking.EXPERIMENTS["table_cart"]
-    import dataclasses
-
-    pushed = dataclasses.replace(exp, n_steps=2, push=150.0, push_start=0.5, push_end=0.8)
+    pushed = walking.experiment("table_cart", n_steps=2, push=150.0, push_start=0.5, push_end=0.8)
     log, m = walking.run_experiment(pushed)
     assert m["fell"] and m["fell_at_s"] > 0.5  # reported, not raised, by default
     with pytest.raises(errors.RobotFellError, match=r"fell at t = \d+\.\d{3} s") as info:

@@ -8,6 +8,8 @@ import pytest
 
 import gzmp
 
+M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
+
 BOX_LINK = (
     '<link name="a"><inertial><mass value="1"/>'
     '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>{collision}</link>'
@@ -70,7 +72,7 @@ def test_generator_queue_survives_huge_counts() -> None:
     with pytest.raises(gzmp.InvalidArgumentError, match="too large"):
         g.truncate(2**70)
     with pytest.raises(gzmp.InvalidArgumentError, match="preview_steps"):
-        gzmp.Generator(dt=1e-300)
+        gzmp.Generator(dt=1e-300, mass=M)
 
 
 def test_model_results_that_overflow_are_refused() -> None:
@@ -107,11 +109,12 @@ def test_zero_dof_batches_and_huge_limits() -> None:
 
 def test_prediction_needs_vertical_gravity() -> None:
     m = gzmp.Model.from_urdf(gzmp.models.biped12_path(), gravity=[0.0, 0.0, 0.0])
+    robot = gzmp.Robot(m, left_foot="l_sole", right_foot="r_sole", sole_size=(0.14, 0.08))
     plan = gzmp.FootstepPlan()
     feet = plan.swing_trajectories(0.005)
     com = np.column_stack([np.zeros((5, 2)), np.full(5, 0.27)])
     with pytest.raises(gzmp.InvalidArgumentError, match="gravity"):
         gzmp.predict_momentum(
-            m, com, feet.left.position[:5], feet.left.yaw[:5], feet.right.position[:5],
+            robot, com, feet.left.position[:5], feet.left.yaw[:5], feet.right.position[:5],
             feet.right.yaw[:5], 0.005,
         )  # fmt: skip

@@ -5,7 +5,8 @@ adds the horizontal angular momentum about the COM as a pattern variable so that
 equation is exact for the full multibody dynamics. The numerics run in Rust (``gzmp._gzmp``).
 
 >>> import gzmp
->>> gen = gzmp.Generator("general", dt=0.005, com_height=0.3, lambda_h=10.0)
+>>> robot = gzmp.robots.biped12()
+>>> gen = gzmp.Generator("general", dt=0.005, com_height=0.3, mass=robot.mass, lambda_h=10.0)
 >>> plan = gzmp.FootstepPlan()
 >>> traj = gen.run(plan.zmp_reference(gen.dt))
 >>> traj.com.shape
@@ -14,13 +15,14 @@ equation is exact for the full multibody dynamics. The numerics run in Rust (``g
 
 from __future__ import annotations
 
-from gzmp import errors, models
+from gzmp import errors, models, robots
 from gzmp._gzmp import (
     MAX_PREVIEW_STEPS,
     Gains,
     Generator,
     Model,
     PatternSample,
+    Robot,
     Simulator,
     Trajectory,
     __version__,
@@ -30,11 +32,13 @@ from gzmp._gzmp import (
 )
 from gzmp.errors import (
     ConfigError,
+    ConfigWarning,
     EmptyQueueError,
     GzmpError,
     InternalError,
     InvalidArgumentError,
     InvalidModelError,
+    ModelWarning,
     NoStabilizingSolutionError,
     NotConvergedError,
     RobotFellError,
@@ -64,6 +68,7 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "MAX_PREVIEW_STEPS",
     "ConfigError",
+    "ConfigWarning",
     "EmptyQueueError",
     "FootstepPlan",
     "Gains",
@@ -73,9 +78,11 @@ __all__ = [
     "InvalidArgumentError",
     "InvalidModelError",
     "Model",
+    "ModelWarning",
     "NoStabilizingSolutionError",
     "NotConvergedError",
     "PatternSample",
+    "Robot",
     "RobotFellError",
     "SimulationDivergedError",
     "Simulator",
@@ -86,5 +93,6 @@ __all__ = [
     "models",
     "paper_walk",
     "predict_momentum",
+    "robots",
     "walk",
 ]

@@ -1,8 +1,8 @@
 """Type stubs of the compiled core ``gzmp._gzmp`` (checked by ``stubtest``)."""
 
 import os
-from collections.abc import Callable
-from typing import Any, Final, final
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Final, Literal, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -13,12 +13,15 @@ __all__ = [
     "Generator",
     "Model",
     "PatternSample",
+    "Robot",
     "Simulator",
     "Trajectory",
     "__version__",
     "_panic_for_tests",
     "controller_defaults",
     "predict_momentum",
+    "resolve_path",
+    "support_polygon",
     "walk",
 ]
 
@@ -42,7 +45,9 @@ class Gains:
         """State feedback gain K_x, (nu, nx)."""
     @property
     def preview(self) -> _F64:
-        """Preview gains G(1..N_L), (N_L, nu, 2); G(1) = −K_e."""
+        """Preview gains G(1..n), (n, nu, 2); G(1) = −K_e. n = N_L; for an infinite preview
+        n is where the rest of the sequence falls below 2⁻⁵⁶ of the whole, and G(n) carries
+        that rest (so a reference held from k+n on is previewed exactly)."""
     @property
     def a(self) -> _F64:
         """Pattern system matrix A, (nx, nx)."""
@@ -163,13 +168,17 @@ class Generator:
 
     ``model="table_cart"``: Kajita's cart model, state X = (r, ṙ, r̈), input jerk.
     ``model="general"``: Park & Youm's model, X = (r, ṙ, H, r̈, Ḣ), input (jerk, Ḧ), output
-    p = r − (z_c/g) r̈ + S Ḣ/(M g). Every block is 2-D (x, y).
+    p = r − (z_c/g) r̈ + S Ḣ/(M g), for which ``mass`` M [kg] — the robot's — is required.
+    Every block is 2-D (x, y).
 
     Weights: ``q_e`` on the ZMP error (scalar or (2, 2), default I), ``r`` on the input
     increment (scalar or (nu, nu), default 10⁻⁶ I), ``q_x`` on ΔX ((nx, nx); default 0 for
     table-cart and diag{0, 0, λ_H I, 0, 0} for general). ``preview_steps`` defaults to
-    two 1 s walking steps, round(2 s / dt). Gains are solved once per configuration and
-    cached, so building another generator with the same settings is cheap.
+    two 1 s walking steps, round(2 s / dt); ``preview_steps=None`` previews to the end of the
+    reference and beyond (N_L → ∞, the reference held at its last value). Gains are solved
+    once per configuration and cached, so building another generator with the same settings
+    is cheap. ``run`` costs O(N) whatever N_L (a backward recursion of the preview sums);
+    ``step`` sums its window directly.
     """
 
     def __new__(
@@ -178,11 +187,11 @@ class Generator:
         *,
         dt: float = 0.005,
         com_height: float = 0.3,
-        preview_steps: int | None = None,
+        preview_steps: int | None = ...,
         q_e: ArrayLike | None = None,
         r: ArrayLike | None = None,
         gravity: float = 9.81,
-        mass: float = 16.424,
+        mass: float | None = None,
         lambda_h: float = 10.0,
         q_x: ArrayLike | None = None,
     ) -> Generator: ...
@@ -202,14 +211,15 @@ class Generator:
     def gravity(self) -> float:
         """Gravity g [m/s²]."""
     @property
-    def mass(self) -> float:
-        """Total mass M [kg] (used by the general model)."""
+    def mass(self) -> float | None:
+        """Total mass M [kg] (used by the general model; None for a table-cart generator made
+        without one)."""
     @property
     def lambda_h(self) -> float:
         """λ_H of the general model's shorthand Q_x (ignored when q_x is given)."""
     @property
-    def preview_steps(self) -> int:
-        """Preview horizon N_L [samples]."""
+    def preview_steps(self) -> int | None:
+        """Preview horizon N_L [samples]; None for an infinite preview."""
     @property
     def q_e(self) -> _F64:
         """ZMP-error weight Q_e, (2, 2)."""
@@ -291,15 +301,49 @@ class Model:
 
     @staticmethod
     def from_urdf(
-        path: str | os.PathLike[str], floating_base: bool = True, gravity: ArrayLike | None = None
+        path: str | os.PathLike[str],
+        floating_base: bool = True,
+        gravity: ArrayLike | None = None,
+        *,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        strict: bool = False,
+        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
+        reference: ArrayLike | None = None,
     ) -> Model:
         """Loads a URDF file (fixed joints merged; links kept as frames). ``gravity`` (3,)
-        defaults to (0, 0, −9.81) m/s²."""
+        defaults to (0, 0, −9.81) m/s². Questionable inertias load with a
+        :class:`gzmp.ModelWarning` (listed in ``warnings``; ``strict=True`` refuses them).
+        Collision meshes (STL, OBJ, DAE) become convex hulls; ``package_dirs`` are searched for
+        ``package://`` and relative filenames (then ``ROS_PACKAGE_PATH``, then the folders
+        above the file); a mesh not found is a warning. ``locked_joints`` and ``reference``:
+        as :meth:`reduced`."""
     @staticmethod
     def from_urdf_string(
-        xml: str, floating_base: bool = True, gravity: ArrayLike | None = None
+        xml: str,
+        floating_base: bool = True,
+        gravity: ArrayLike | None = None,
+        *,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        strict: bool = False,
+        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
+        reference: ArrayLike | None = None,
     ) -> Model:
-        """Parses a URDF document given as text."""
+        """Parses a URDF document given as text (options as :meth:`from_urdf`; relative mesh
+        filenames are looked up in ``package_dirs`` only)."""
+    def reduced(
+        self,
+        locked_joints: Sequence[str] | Mapping[str, float],
+        q_reference: ArrayLike | None = None,
+    ) -> Model:
+        """The model with ``locked_joints`` fixed (Pinocchio's ``buildReducedModel``): names
+        locked at their values in ``q_reference`` (the full model's q, (nq,); default neutral),
+        or a mapping name → value (angle [rad] or offset [m]) written over it. Locked bodies are
+        merged into their parents; frames and collision shapes are kept; "root_joint" welds
+        the base to the world."""
+    @property
+    def warnings(self) -> list[str]:
+        """What the loader tolerated, one message each naming the link: questionable inertias,
+        collision meshes not loaded, repeated elements."""
     @property
     def name(self) -> str:
         """Robot name from the URDF."""
@@ -339,6 +383,9 @@ class Model:
     @property
     def upper_limits(self) -> _F64:
         """Upper position limits of the moving joints, (n_joints,) (inf when absent)."""
+    @property
+    def armature(self) -> _F64:
+        """Reflected rotor inertia of each joint, (n_joints,) [kg·m² or kg]."""
     @property
     def effort_limits(self) -> _F64:
         """Effort limits of the moving joints, (n_joints,) [N·m or N] (inf when absent)."""
@@ -427,14 +474,37 @@ class Model:
         """Classical acceleration of a frame (spatial acceleration plus ω × v in its linear
         part); with a = 0 this is J̇ v, (6,)."""
 
+class _SoleRequired(TypedDict):
+    frame: str
+    size: ArrayLike
+
+class _Sole(_SoleRequired, total=False):
+    """A box sole for ``Simulator(feet=[...])`` (a dict): its bottom-face centre at
+    ``offset`` (3,) [m] (default 0) in the link or frame ``frame``, axes those of the frame,
+    ``size`` = [length (x), width (y)] or [length, width, height (z, default 0.02)] [m]."""
+
+    offset: ArrayLike
+
 @final
 class Simulator:
     """A rapier3d-f64 simulation of a floating-base model on flat ground.
 
-    One reduced-coordinate multibody with a free root, the URDF collision shapes (zero
-    density: masses come from the model), a ground half-space, Coulomb friction. Joint
-    torques go in as generalized forces; q, v come out in gzmp's (Pinocchio's) convention;
-    the contacts and the measured ZMP come from the solver's contact impulses.
+    One reduced-coordinate multibody with a free root, colliders with zero density (masses
+    come from the model), a ground half-space, Coulomb friction; self-contacts are off.
+    Joint torques go in as generalized forces, optionally with a joint PD solved implicitly
+    inside the step (stable at any gain, like MuJoCo's position actuators); q, v come out in
+    gzmp's (Pinocchio's) convention; the contacts and the measured ZMP come from the solver's
+    contact impulses.
+
+    ``feet`` lists the feet reported in ``contacts``, in that order: a link name (its URDF
+    collision shapes) or a sole box (a dict, ``_Sole``), which replaces the URDF shapes of the
+    body its frame is on. Without ``feet`` nothing is reported per foot (the total contact and the
+    ZMP still are); no foot is guessed from link names. ``collisions``: ``"all"`` — every
+    other URDF collision shape collides with the ground — or ``"none"`` (only the feet; the
+    fast choice for walks). ``armature``: rotor inertia reflected on each joint, a scalar or
+    (n_joints,) [kg·m²]. ``effort_limit``: what a step does with a joint torque beyond the
+    URDF effort limit (``Model.effort_limits``): ``"clamp"`` it (counted in
+    ``clamp_counts``), raise an ``"error"``, or ``"ignore"`` the limit.
     """
 
     def __new__(
@@ -448,14 +518,29 @@ class Simulator:
         contact_frequency: float = 30.0,
         contact_damping_ratio: float = 10.0,
         gravity: ArrayLike | None = None,
-        feet: list[str] | None = None,
-        armature: float = 0.0,
+        feet: Sequence[str | _Sole] | None = None,
+        collisions: Literal["all", "none"] = "all",
+        armature: ArrayLike | None = None,
+        effort_limit: Literal["clamp", "error", "ignore"] = "clamp",
         ground: bool = True,
     ) -> Simulator: ...
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
         """Sets the state (q normalized by the unit-norm rule; v = 0 by default); time 0."""
-    def step(self, tau: ArrayLike) -> None:
-        """One step with joint torques (n_joints,) in ``joint_names`` order [N·m]."""
+    def step(
+        self,
+        tau: ArrayLike | None = None,
+        q_target: ArrayLike | None = None,
+        v_target: ArrayLike | None = None,
+        kp: ArrayLike | None = None,
+        kd: ArrayLike | None = None,
+    ) -> None:
+        """One step with joint torques ``tau`` (n_joints,) in ``joint_names`` order [N·m]
+        (default 0) plus the joint PD kp (q_target − q) + kd (v_target − v), its spring and
+        damper solved inside the step (backward Euler with the dynamics and the contacts), so
+        any kp, kd ≥ 0 is stable. ``kp``, ``kd``: scalars or (n_joints,); ``q_target`` is
+        needed when kp > 0; ``v_target`` defaults to 0. A joint whose torque estimate at the
+        start of the step exceeds its effort limit gets ± the limit for that step (no spring or
+        damper) under ``effort_limit="clamp"``."""
     @property
     def q(self) -> _F64:
         """Configuration (nq,)."""
@@ -473,10 +558,21 @@ class Simulator:
         """Time step [s]."""
     @property
     def feet(self) -> list[str]:
-        """Foot links, the keys of ``contacts``."""
+        """The feet's names (a link's, or a sole's frame), the keys of ``contacts``."""
     @property
     def joint_names(self) -> list[str]:
         """Actuated joints, the order of ``tau``."""
+    @property
+    def applied_torque(self) -> _F64:
+        """The joint torques that acted during the last step, PD and effort clamping included,
+        (n_joints,) [N·m]: exact with 1 solver iteration; with more, the PD part interpolates
+        the states inside the step linearly. Zeros before the first step."""
+    @property
+    def clamped(self) -> NDArray[np.bool_]:
+        """Joints clamped to their effort limit in the last step, (n_joints,)."""
+    @property
+    def clamp_counts(self) -> NDArray[np.uint64]:
+        """Steps in which each joint was clamped since the last reset, (n_joints,)."""
     @property
     def contacts(self) -> dict[str, dict[str, Any]]:
         """Per foot: ``force`` (3,) [N] on the robot, ``moment`` (3,) [N·m] about the CoP,
@@ -515,41 +611,132 @@ class Simulator:
     def clear_disturbances(self) -> None:
         """Removes every push and the random disturbance."""
     def run(
-        self, controller: Callable[[float, _F64, _F64], ArrayLike], duration: float
+        self,
+        controller: Callable[[float, _F64, _F64], ArrayLike | dict[str, ArrayLike]],
+        duration: float,
     ) -> dict[str, NDArray[Any]]:
-        """Calls ``controller(t, q, v) -> tau`` every step for ``duration`` [s]; returns the
-        log: time, q, v, tau, zmp, total_force, foot_force, foot_cop, in_contact,
-        external_force (one row per step, the state after it)."""
+        """Calls ``controller(t, q, v)`` every step for ``duration`` [s]; it returns tau, or a
+        dict of ``step``'s arguments (``tau``, ``q_target``, ``v_target``, ``kp``, ``kd``).
+        Returns the log: time, q, v, tau (what acted: ``applied_torque``), clamped, zmp,
+        total_force, foot_force, foot_cop, in_contact, external_force (one row per step, the
+        state after it)."""
+
+@final
+class Robot:
+    """A robot ready to walk: a floating-base :class:`Model` plus its two soles (the link or
+    frame of each, z up and x forward when the foot is flat; a frame is added at each sole
+    centre when ``sole_offset`` is given, (3,) for both soles or (2, 3) [m]), their box
+    ``sole_size`` (length, width) [m], the ``base`` link (orientation task, pushes; default the
+    root), a nominal ``posture`` {joint: value [rad or m]} (unnamed joints at 0, clamped into
+    their limits), the ``locked_joints`` held at their posture value, the walking
+    ``com_height`` [m] (default: that of the nominal stance), and the joints' reflected rotor
+    inertia: ``armature`` on every joint, ``joint_armature`` {joint: value} [kg·m²]. Names
+    that do not exist, a foot under the base, a sole frame not pointing up, or the left foot
+    not to the left raise ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads
+    packaged descriptions."""
+
+    def __new__(
+        cls,
+        model: Model,
+        *,
+        left_foot: str,
+        right_foot: str,
+        sole_size: ArrayLike,
+        sole_offset: ArrayLike | None = None,
+        base: str | None = None,
+        posture: dict[str, float] | None = None,
+        locked_joints: list[str] | None = None,
+        com_height: float | None = None,
+        armature: float = 0.0,
+        joint_armature: dict[str, float] | None = None,
+        name: str | None = None,
+    ) -> Robot: ...
+    @property
+    def name(self) -> str:
+        """Label."""
+    @property
+    def model(self) -> Model:
+        """The model walked (reduced by the locked joints, with the sole-centre frames)."""
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+    @property
+    def gravity(self) -> float:
+        """Gravity's magnitude [m/s²]."""
+    @property
+    def sole_frames(self) -> tuple[str, str]:
+        """The left and right sole-centre frames in ``model``."""
+    @property
+    def feet(self) -> tuple[str, str]:
+        """The links or frames the description named as feet."""
+    @property
+    def foot_links(self) -> tuple[str, str]:
+        """The links of the bodies the feet move with."""
+    @property
+    def sole_size(self) -> tuple[float, float]:
+        """Sole box (length, width) [m]."""
+    @property
+    def base(self) -> str:
+        """The base frame."""
+    @property
+    def base_link(self) -> str:
+        """The link of the base frame's body (pushes act on it)."""
+    @property
+    def posture(self) -> NDArray[np.float64]:
+        """Nominal configuration (nq,): the base at the origin, upright."""
+    @property
+    def locked_joints(self) -> dict[str, float]:
+        """Locked joints and their values."""
+    @property
+    def com_height(self) -> float:
+        """Walking COM height above the soles [m]."""
+    @property
+    def nominal_com_height(self) -> float:
+        """COM height above the soles at the nominal posture [m]."""
+    @property
+    def step_width(self) -> float:
+        """Lateral distance between the sole centres at the nominal posture [m]."""
+    @property
+    def leg_length(self) -> float:
+        """Height of the hip above the sole with straight legs [m]."""
 
 def predict_momentum(
-    model: Model,
+    robot: Robot,
     com: ArrayLike,
     left_position: ArrayLike,
     left_yaw: ArrayLike,
     right_position: ArrayLike,
     right_yaw: ArrayLike,
     dt: float,
-    pelvis_yaw: ArrayLike | None = None,
+    base_yaw: ArrayLike | None = None,
     q_guess: ArrayLike | None = None,
-    left_frame: str = "l_sole",
-    right_frame: str = "r_sole",
 ) -> dict[str, Any]:
-    """The legs' momentum along a plan: solves the 18 stance tasks (two sole placements
-    (N, 3) [m] with yaws (N,) [rad], COM (N, 3) [m], upright pelvis with ``pelvis_yaw``
-    (default the mean foot yaw)) for q at every sample (Newton, warm-started), takes v by
-    central differences, and returns q (N, nq), v (N, nv), h (N, 6), h_rate (N, 6),
-    ham (N, 2), ham_rate (N, 2), zmp_offset (N, 2) = S Ḣ/(M g) [m], iterations (N,) and
-    max_residual. A plan the legs cannot reach raises ``InvalidArgumentError`` naming the
-    sample."""
+    """The momentum along a plan: solves the stance tasks (two sole placements (N, 3) [m]
+    with yaws (N,) [rad], COM (N, 3) [m], the base upright with ``base_yaw`` (default the mean
+    foot yaw); the rest of the robot held at its posture) for q at every sample (Newton,
+    warm-started), takes v by central differences, and returns q (N, nq), v (N, nv),
+    h (N, 6), h_rate (N, 6), ham (N, 2), ham_rate (N, 2), zmp_offset (N, 2) = S Ḣ/(M g) [m],
+    iterations (N,) and max_residual. A plan the robot cannot reach raises
+    ``InvalidArgumentError`` naming the sample and the joints at their limits."""
 
 def controller_defaults() -> dict[str, Any]:
-    """The pattern controller's default settings: ``left_foot``/``right_foot`` (sole frames),
-    ``com``, ``ham``, ``swing``, ``pelvis``, ``posture`` gains ``(kp, kv, ki)``, the task
-    weights ``com_weight``, ``ham_weight``, ``swing_weight``, ``pelvis_weight``,
-    ``posture_weight``, ``contact_damping`` [1/s] and ``regularization``."""
+    """The pattern controller's default settings: ``com``, ``ham``, ``swing``, ``base``,
+    ``posture`` gains ``(kp, kv, ki)``, the task weights ``com_weight``, ``ham_weight``,
+    ``swing_weight``, ``base_weight``, ``posture_weight`` (every joint), ``upper_body_weight``
+    (the joints off the legs), ``contact_damping`` [1/s] and ``regularization``. The soles
+    and the base are the robot's."""
+
+def resolve_path(filename: str, package_dirs: list[str] | None = None) -> str:
+    """``filename`` resolved as the URDF loader resolves meshes: ``package://NAME/…`` through
+    ``package_dirs`` then ``ROS_PACKAGE_PATH``, ``file://`` and plain paths as they are;
+    ``InvalidArgumentError`` says where it looked."""
+
+def support_polygon(soles: ArrayLike, sole_size: tuple[float, float]) -> NDArray[np.float64]:
+    """The convex hull (V, 2) [m], counter-clockwise, of the sole boxes ``soles`` (K, 3)
+    [x, y, yaw] (K ≤ 2) of ``sole_size`` (length, width) [m] — the walk's own polygon code."""
 
 def walk(
-    model: Model,
+    robot: Robot,
     generator: Generator,
     simulator: Simulator,
     zmp_ref: ArrayLike,
@@ -568,23 +755,24 @@ def walk(
     fall_tilt: float = 0.7,
     initial_penetration: float = 1e-4,
     support_limit: float | None = None,
-    sole_size: tuple[float, float] = ...,  # (0.14, 0.08)
     progress: Callable[[int, int], bool | None] | None = None,
 ) -> dict[str, Any]:
-    """Walks in closed loop: ``generator`` (its gains; a fresh online state) at its period,
-    the pattern controller and ``simulator`` at the simulator's. ``zmp_ref (N_g, 2)`` [m] at
-    the generator period; ``left``/``right`` are ``gzmp.footsteps.FootTrajectory`` sampled at
-    the simulator period (N_g · ratio samples); optional known ZMP offset and known HAM
-    ``(N_g, 2)``; ``feedback`` of the measured ZMP: ``"off"``, ``"raw"`` or ``"filtered"``
-    (``cutoff`` [Hz], ``single_support_only``). The robot starts standing over ``zmp_ref[0]``.
-    A fall stops the walk: the COM below ``fall_height_ratio`` · ``com_height``, the pelvis
-    tilted past ``fall_tilt`` [rad], or (with ``support_limit`` [s]) the measured ZMP off the
-    planned support polygon — the soles in contact, boxes of ``sole_size`` (length, width) [m]
-    — or no contact for longer than ``support_limit``. Returns the log at the simulator
-    period: t, q, v, tau, zmp (measured), zmp_ref, zmp_pattern, zmp_planned, com, com_ref,
-    ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2), external_force,
-    plus dt, max_base_residual, fell_at, stop_reason, wall_seconds. ``progress(done, total)``
-    is called every simulated second; returning False stops the walk."""
+    """Walks ``robot`` in closed loop: ``generator`` (its gains; a fresh online state) at its
+    period, the pattern controller and ``simulator`` (of ``robot.model``) at the simulator's.
+    ``zmp_ref (N_g, 2)`` [m] at the generator period; ``left``/``right`` are
+    ``gzmp.footsteps.FootTrajectory`` sampled at the simulator period (N_g · ratio samples);
+    optional known ZMP offset and known HAM ``(N_g, 2)``; ``feedback`` of the measured ZMP:
+    ``"off"``, ``"raw"`` or ``"filtered"`` (``cutoff`` [Hz], ``single_support_only``). The
+    robot starts standing over ``zmp_ref[0]``. A fall stops the walk: the COM below
+    ``fall_height_ratio`` · ``com_height``, the base tilted past ``fall_tilt`` [rad], or (with
+    ``support_limit`` [s]) the measured ZMP off the planned support polygon — the robot's soles
+    in contact — or no contact for longer than ``support_limit``. Returns the log at the
+    simulator period: t, q, v, tau, zmp (measured), zmp_ref, zmp_pattern, zmp_planned, com,
+    com_ref, ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2),
+    external_force, support_polygon (N, 8, 2) (NaN-padded), support_polygon_distance (N,)
+    [m] (positive inside, NaN without contact), tilt (N,) [rad], plus dt, max_base_residual,
+    fell_at, stop_reason, wall_seconds. ``progress(done, total)`` is called every simulated
+    second; returning False stops the walk."""
 
 def _panic_for_tests(message: str) -> None:
     """Panics inside the Rust guard; raises ``InternalError`` (for the tests)."""

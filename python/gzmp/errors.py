@@ -3,17 +3,20 @@
 Every gzmp error derives from :class:`GzmpError`. Errors that are the caller's fault (bad
 arguments, weights that admit no stabilizing controller, stepping without a reference) also
 derive from :class:`ValueError`, so ``except ValueError`` works as it would for numpy.
+:class:`ModelWarning` is the warning category of what a model loader tolerated.
 """
 
 from __future__ import annotations
 
 __all__ = [
     "ConfigError",
+    "ConfigWarning",
     "EmptyQueueError",
     "GzmpError",
     "InternalError",
     "InvalidArgumentError",
     "InvalidModelError",
+    "ModelWarning",
     "NoStabilizingSolutionError",
     "NotConvergedError",
     "RobotFellError",
@@ -34,12 +37,25 @@ class ConfigError(InvalidArgumentError):
     the wrong type or out of range; the message names the file, the section and the key."""
 
 
+class ConfigWarning(UserWarning):
+    """A configuration is valid but questionable, e.g. a generator mass that is not the
+    robot's; the message names the table and the key."""
+
+
 class NoStabilizingSolutionError(GzmpError, ValueError):
     """The Riccati equation has no stabilizing solution for these weights (e.g. λ_H = 0)."""
 
 
 class InvalidModelError(GzmpError, ValueError):
     """A robot model (URDF) is malformed; the message names the link or joint."""
+
+
+class ModelWarning(UserWarning):
+    """A robot model loaded, but with something physically questionable or missing: a point mass,
+    a semi-definite or round-off-negative inertia (clamped), moments violating the triangle
+    inequality, a massless link with inertia, a collision mesh that could not be loaded. The
+    message lists them, each naming the link; ``Model.warnings`` has them all. Silence it with
+    ``warnings.simplefilter("ignore", gzmp.ModelWarning)``; ``strict=True`` refuses instead."""
 
 
 class NotConvergedError(GzmpError, RuntimeError):
@@ -62,7 +78,7 @@ class RobotFellError(GzmpError, RuntimeError):
     """The robot fell during a closed-loop walk (asked for with ``raise_on_fall=True``).
 
     Attributes: ``time`` [s] when the fall was detected, ``reason`` (which criterion: COM
-    height, pelvis tilt, a diverged simulation, or the ZMP off the support polygon), and the
+    height, base tilt, a diverged simulation, or the ZMP off the support polygon), and the
     ``log`` and ``metrics`` of the walk up to then.
     """
 

@@ -1,13 +1,24 @@
-//! Recursive Newton–Euler inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ f_ext.
+//! Recursive Newton–Euler inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ f_ext (M with
+//! the joints' armature on its diagonal).
 
 use super::data::Data;
 use super::kinematics::{joint_motion, local_placement};
 use super::model::Model;
 use super::spatial::{Force, Motion};
 
+/// Whether inverse dynamics includes the gravity term g(q).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gravity {
+    /// τ = M a + C v + g − Σ Jᵀ f_ext.
+    Included,
+    /// τ = M a + C v − Σ Jᵀ f_ext.
+    Excluded,
+}
+
 /// Fills `data.out` with τ (nv) for configuration `q`, velocity `v`, acceleration `a` and
 /// optional external wrenches `f_ext` per body ([force; torque] in the body frame).
-/// With `gravity = false` the gravity term is left out. Leaves `li_m_i`, `v`, `a`, `f` valid.
+/// With [`Gravity::Excluded`] the gravity term is left out. Leaves `li_m_i`, `v`, `a`, `f`
+/// valid.
 pub fn rnea(
     model: &Model,
     data: &mut Data,
@@ -15,9 +26,9 @@ pub fn rnea(
     v: &[f64],
     a: &[f64],
     f_ext: Option<&[Force]>,
-    gravity: bool,
+    gravity: Gravity,
 ) {
-    let g = if gravity {
+    let g = if gravity == Gravity::Included {
         model.gravity
     } else {
         Default::default()
@@ -47,7 +58,7 @@ pub fn rnea(
         let b = &model.bodies[i];
         let f = data.f[i];
         match b.kind.subspace() {
-            Some(s) => data.out[b.idx_v] = s.dot(&f),
+            Some(s) => data.out[b.idx_v] = s.dot(&f) + b.armature * a[b.idx_v],
             None => data.out[b.idx_v..b.idx_v + 6].copy_from_slice(&f.to_array()),
         }
         if let Some(p) = b.parent {

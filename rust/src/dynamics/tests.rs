@@ -5,7 +5,7 @@ use super::centroidal::{centroidal_map, centroidal_map_dot_v, momentum_at};
 use super::configuration::{difference, integrate, random_configuration, SplitMix64};
 use super::crba::crba;
 use super::kinematics::{frame_jacobian, frame_placement, placements, Reference};
-use super::rnea::rnea;
+use super::rnea::{rnea, Gravity};
 use super::urdf::{model_from_urdf_str, UrdfOptions};
 use super::{Data, Model};
 
@@ -74,15 +74,22 @@ fn structure_and_sizes() {
 
 #[test]
 fn aba_inverts_rnea_and_crba_matches_rnea() {
-    for floating in [true, false] {
-        let m = tree(floating);
+    for (floating, armature) in [(true, 0.0), (false, 0.0), (true, 0.3), (false, 0.05)] {
+        let mut m = tree(floating);
+        let joints: Vec<(String, f64)> = m
+            .joint_names()
+            .into_iter()
+            .enumerate()
+            .map(|(k, n)| (n, armature * (1 + k) as f64))
+            .collect();
+        m.set_armature(&joints).unwrap();
         let mut d = Data::new(&m);
         let mut rng = SplitMix64::new(3);
         for _ in 0..5 {
             let q = random_configuration(&m, &mut rng);
             let v = random_vector(&mut rng, m.nv);
             let a = random_vector(&mut rng, m.nv);
-            rnea(&m, &mut d, &q, &v, &a, None, true);
+            rnea(&m, &mut d, &q, &v, &a, None, Gravity::Included);
             let tau = d.out.clone();
             aba(&m, &mut d, &q, &v, &tau, None).unwrap();
             assert!(
@@ -94,12 +101,12 @@ fn aba_inverts_rnea_and_crba_matches_rnea() {
             let mut mass = vec![0.0; m.nv * m.nv];
             crba(&m, &mut d, &q, &mut mass);
             let zero = vec![0.0; m.nv];
-            rnea(&m, &mut d, &q, &zero, &zero, None, true);
+            rnea(&m, &mut d, &q, &zero, &zero, None, Gravity::Included);
             let g = d.out.clone();
             for i in 0..m.nv {
                 let mut e = zero.clone();
                 e[i] = 1.0;
-                rnea(&m, &mut d, &q, &zero, &e, None, true);
+                rnea(&m, &mut d, &q, &zero, &e, None, Gravity::Included);
                 for r in 0..m.nv {
                     let col = d.out[r] - g[r];
                     assert!((mass[r * m.nv + i] - col).abs() < 1e-10, "M[{r},{i}]");
@@ -207,13 +214,6 @@ fn malformed_models_name_the_culprit() {
             TREE.replace(r#"<parent link="b1"/>"#, r#"<parent link="nope"/>"#),
             "nope",
         ),
-        (
-            TREE.replace(
-                r#"ixx="0.01" ixy="0" ixz="0" iyy="0.012""#,
-                r#"ixx="0.001" ixy="0" ixz="0" iyy="0.012""#,
-            ),
-            "triangle",
-        ),
         ("<robot".to_string(), "URDF"),
         (String::new(), "empty"),
     ];
@@ -223,4 +223,49 @@ fn malformed_models_name_the_culprit() {
             .to_string();
         assert!(err.contains(fragment), "{fragment:?} not in {err:?}");
     }
+}
+
+#[test]
+fn questionable_inertia_warns_and_strict_refuses() {
+    // The triangle inequality violated: computed with a warning, refused with `strict`.
+    let text = TREE.replace(
+        r#"ixx="0.01" ixy="0" ixz="0" iyy="0.012""#,
+        r#"ixx="0.001" ixy="0" ixz="0" iyy="0.012""#,
+    );
+    let m = model_from_urdf_str(&text, &UrdfOptions::default()).unwrap();
+    assert_eq!(m.warnings.len(), 1);
+    assert!(m.warnings[0].contains("\"a1\"") && m.warnings[0].contains("triangle"));
+    let strict = UrdfOptions {
+        strict: true,
+        ..Default::default()
+    };
+    let err = model_from_urdf_str(&text, &strict).unwrap_err().to_string();
+    assert!(err.contains("a1") && err.contains("triangle"), "{err}");
+    assert!(tree(true).warnings.is_empty());
+}
+
+#[test]
+fn armature_adds_to_the_mass_matrix_diagonal_only() {
+    let mut m = tree(true);
+    let mut d = Data::new(&m);
+    let q = random_configuration(&m, &mut SplitMix64::new(9));
+    let mut plain = vec![0.0; m.nv * m.nv];
+    crba(&m, &mut d, &q, &mut plain);
+    let name = m.joint_names()[1].clone();
+    m.set_armature(&[(name.clone(), 0.25)]).unwrap();
+    let mut with = vec![0.0; m.nv * m.nv];
+    crba(&m, &mut d, &q, &mut with);
+    let b = m.bodies.iter().find(|b| b.joint_name == name).unwrap();
+    for r in 0..m.nv {
+        for c in 0..m.nv {
+            let expected = if r == b.idx_v && c == b.idx_v {
+                0.25
+            } else {
+                0.0
+            };
+            assert!((with[r * m.nv + c] - plain[r * m.nv + c] - expected).abs() < 1e-12);
+        }
+    }
+    assert!(m.set_armature(&[("nope".into(), 1.0)]).is_err());
+    assert!(m.set_armature(&[(name, -1.0)]).is_err());
 }

@@ -1,15 +1,16 @@
 //! `gzmp.Model`: a rigid-body model with Pinocchio-style dynamics, per state or batched.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyList;
+use pyo3::types::{PyDict, PyList, PyString};
 
 use super::arrays::{shape_str, to_array, to_vector};
 use super::errors::{guarded, guarded_detached, invalid, to_py};
 use super::generator::array;
 use crate::dynamics::aba::aba;
+use crate::dynamics::batch::{batch_size, evaluate, BatchArg, DataPool};
 use crate::dynamics::centroidal::{
     center_of_mass, centroidal_map, centroidal_map_dot_v, centroidal_momentum, com_velocity,
 };
@@ -21,31 +22,16 @@ use crate::dynamics::kinematics::{
     accelerations, chain_placements, frame_classical_acceleration, frame_jacobian, frame_placement,
     frame_velocity, placements, velocities, Reference,
 };
-use crate::dynamics::rnea::rnea;
+use crate::dynamics::reduce::{reduced, set_joint_values};
+use crate::dynamics::rnea::{rnea, Gravity};
 use crate::dynamics::spatial::{Force, V3};
 use crate::dynamics::{
     model_from_urdf_file, model_from_urdf_str, Data, JointKind, Model, UrdfOptions,
 };
 use crate::error::{Error, Result};
 
-/// One array argument of a per-state call: its data, and the batch size if it has one.
-struct StateArg {
-    data: Vec<f64>,
-    batch: Option<usize>,
-    len: usize,
-}
-
-impl StateArg {
-    fn item(&self, b: usize) -> &[f64] {
-        match self.batch {
-            Some(_) => &self.data[b * self.len..(b + 1) * self.len],
-            None => &self.data,
-        }
-    }
-}
-
 /// Reads an argument of shape (len,) or (B, len).
-fn state_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<StateArg> {
+fn state_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<BatchArg> {
     let a = to_array(py, obj, name)?;
     let batch = match a.shape.as_slice() {
         [n] if *n == len => None,
@@ -60,30 +46,11 @@ fn state_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, len: usize) -> 
             ))
         }
     };
-    Ok(StateArg {
+    Ok(BatchArg {
         data: a.data,
         batch,
         len,
     })
-}
-
-/// The common batch size of the arguments (None when none is batched); mismatches refused.
-fn batch_size(py: Python<'_>, args: &[(&str, &StateArg)]) -> PyResult<Option<usize>> {
-    let mut found: Option<(usize, &str)> = None;
-    for (name, a) in args {
-        if let Some(b) = a.batch {
-            match found {
-                Some((b0, n0)) if b0 != b => {
-                    return Err(invalid(
-                        py,
-                        format!("batch sizes differ: {n0} has {b0} rows, {name} has {b}"),
-                    ))
-                }
-                _ => found = Some((b, name)),
-            }
-        }
-    }
-    Ok(found.map(|(b, _)| b))
 }
 
 /// A rigid-body tree loaded from URDF (Pinocchio conventions: q = [pos, quat xyzw, joints],
@@ -91,7 +58,7 @@ fn batch_size(py: Python<'_>, args: &[(&str, &StateArg)]) -> PyResult<Option<usi
 #[pyclass(module = "gzmp._gzmp", name = "Model", frozen)]
 pub struct PyModel {
     model: Arc<Model>,
-    pool: Mutex<Vec<Data>>,
+    pool: DataPool,
 }
 
 impl PyModel {
@@ -100,22 +67,11 @@ impl PyModel {
         &self.model
     }
 
-    fn wrap(model: Model) -> Self {
+    /// Wraps a model (e.g. a robot's reduced model) for Python.
+    pub fn wrap(model: Model) -> Self {
         Self {
             model: Arc::new(model),
-            pool: Mutex::new(Vec::new()),
-        }
-    }
-
-    fn take_data(&self) -> Data {
-        let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
-        pool.pop().unwrap_or_else(|| Data::new(&self.model))
-    }
-
-    fn give_data(&self, data: Data) {
-        let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
-        if pool.len() < 8 {
-            pool.push(data);
+            pool: DataPool::default(),
         }
     }
 
@@ -139,7 +95,7 @@ impl PyModel {
     fn run<'py, F>(
         &self,
         py: Python<'py>,
-        args: &[(&str, &StateArg)],
+        args: &[(&str, &BatchArg)],
         item_shape: &[usize],
         out: Option<&Bound<'py, PyAny>>,
         f: F,
@@ -147,7 +103,7 @@ impl PyModel {
     where
         F: Fn(&Model, &mut Data, &[&[f64]], &mut [f64]) -> Result<()> + Send + Sync,
     {
-        let batch = batch_size(py, args)?;
+        let batch = guarded(py, || batch_size(args))?;
         let item_len: usize = item_shape.iter().product();
         let mut shape = Vec::with_capacity(item_shape.len() + 1);
         if let Some(b) = batch {
@@ -201,11 +157,12 @@ impl PyModel {
         }
     }
 
-    /// Computes every item into `buffer` (items × item_len).
+    /// Computes every item into `buffer` (items × item_len) with [`evaluate`], the GIL
+    /// released for batches of 8 items or more.
     fn fill<F>(
         &self,
         py: Python<'_>,
-        args: &[(&str, &StateArg)],
+        args: &[(&str, &BatchArg)],
         batch: Option<usize>,
         item_len: usize,
         buffer: &mut [f64],
@@ -214,105 +171,17 @@ impl PyModel {
     where
         F: Fn(&Model, &mut Data, &[&[f64]], &mut [f64]) -> Result<()> + Send + Sync,
     {
-        const MAX_ARGS: usize = 4;
-        // Split only batches worth a few milliseconds: a spawned thread may wait a time slice
-        // for a core (e.g. behind BLAS threads spinning in the same process).
-        const PARALLEL_FROM: usize = 4096;
-
-        /// Worker threads of a large batch: `GZMP_NUM_THREADS` when set to a positive integer
-        /// (at most 64), else the machine's parallelism (at most 8). Results do not depend on
-        /// it: every state is computed by the same code whichever thread takes it.
-        fn batch_threads() -> usize {
-            std::env::var("GZMP_NUM_THREADS")
-                .ok()
-                .and_then(|s| s.trim().parse::<usize>().ok())
-                .filter(|&n| n > 0)
-                .map(|n| n.min(64))
-                .unwrap_or_else(|| {
-                    std::thread::available_parallelism()
-                        .map_or(1, |n| n.get())
-                        .min(8)
-                })
-        }
-        let items = batch.unwrap_or(1);
         let model = &*self.model;
-        let n_args = args.len();
-        let work = |first: usize, buffer: &mut [f64], data: &mut Data| -> Result<()> {
-            let mut views: [&[f64]; MAX_ARGS] = [&[]; MAX_ARGS];
-            for (k, chunk) in buffer.chunks_exact_mut(item_len.max(1)).enumerate() {
-                let b = first + k;
-                for (j, (_, a)) in args.iter().enumerate() {
-                    views[j] = a.item(b);
-                }
-                f(model, data, &views[..n_args], chunk)
-                    .and_then(|()| {
-                        if chunk.iter().all(|x| x.is_finite()) {
-                            Ok(())
-                        } else {
-                            Err(Error::InvalidArgument(
-                                "the result overflowed to a non-finite value (inputs too large?)"
-                                    .into(),
-                            ))
-                        }
-                    })
-                    .map_err(|e| match (e, batch) {
-                        (Error::InvalidArgument(m), Some(_)) => {
-                            let names: Vec<&str> = args.iter().map(|(n, _)| *n).collect();
-                            Error::InvalidArgument(format!(
-                                "item {b} of the batch ({}): {m}",
-                                names.join(", ")
-                            ))
-                        }
-                        (e, _) => e,
-                    })?;
-            }
-            Ok(())
-        };
-        let outcome = if items < 8 {
-            let mut data = self.take_data();
-            let r = work(0, buffer, &mut data);
-            self.give_data(data);
-            r
+        let pool = &self.pool;
+        let outcome = if batch.unwrap_or(1) < 8 {
+            evaluate(model, pool, args, batch, item_len, buffer, f)
         } else {
-            let threads = if items >= PARALLEL_FROM {
-                batch_threads()
-            } else {
-                1
-            };
-            let per = items.div_ceil(threads);
-            let mut datas: Vec<Data> = (0..threads).map(|_| self.take_data()).collect();
-            let r = py.detach(|| {
-                if threads == 1 {
-                    return work(0, buffer, &mut datas[0]);
-                }
-                std::thread::scope(|scope| {
-                    let handles: Vec<_> = buffer
-                        .chunks_mut((per * item_len).max(1))
-                        .zip(datas.iter_mut())
-                        .enumerate()
-                        .map(|(t, (chunk, data))| scope.spawn(move || work(t * per, chunk, data)))
-                        .collect();
-                    let mut result = Ok(());
-                    for h in handles {
-                        let r = h.join().unwrap_or_else(|_| {
-                            Err(Error::Internal("a batch worker thread panicked".into()))
-                        });
-                        if result.is_ok() {
-                            result = r;
-                        }
-                    }
-                    result
-                })
-            });
-            for d in datas {
-                self.give_data(d);
-            }
-            r
+            py.detach(|| evaluate(model, pool, args, batch, item_len, buffer, f))
         };
         outcome.map_err(|e| to_py(py, e))
     }
 
-    fn f_ext(&self, py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<StateArg>> {
+    fn f_ext(&self, py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<BatchArg>> {
         let Some(obj) = obj.filter(|o| !o.is_none()) else {
             return Ok(None);
         };
@@ -331,7 +200,7 @@ impl PyModel {
                 ))
             }
         };
-        Ok(Some(StateArg {
+        Ok(Some(BatchArg {
             data: a.data,
             batch,
             len: n * 6,
@@ -357,20 +226,121 @@ fn gravity_vector(py: Python<'_>, g: Option<&Bound<'_, PyAny>>) -> PyResult<V3> 
     }
 }
 
+/// `model` with `locked` joints fixed at `reference` (see `Model.reduced`); `model` itself
+/// when nothing is locked.
+fn lock(
+    py: Python<'_>,
+    model: Model,
+    locked: Option<&Bound<'_, PyAny>>,
+    reference: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Model> {
+    let reference = reference.filter(|r| !r.is_none());
+    let Some(locked) = locked.filter(|l| !l.is_none()) else {
+        if reference.is_some() {
+            return Err(invalid(
+                py,
+                "a reference configuration was given but no locked_joints".to_string(),
+            ));
+        }
+        return Ok(model);
+    };
+    let (names, values): (Vec<String>, Vec<(String, f64)>) = if let Ok(map) =
+        locked.cast::<PyDict>()
+    {
+        let mut values = Vec::new();
+        for (k, v) in map.iter() {
+            let name: String = k
+                .extract()
+                .map_err(|_| invalid(py, "locked_joints keys must be joint names".to_string()))?;
+            let value: f64 = v
+                .extract()
+                .map_err(|_| invalid(py, format!("locked_joints[{name:?}] must be a number")))?;
+            values.push((name, value));
+        }
+        (values.iter().map(|(n, _)| n.clone()).collect(), values)
+    } else if locked.is_instance_of::<PyString>() {
+        return Err(invalid(
+            py,
+            "locked_joints must be a list of joint names (or a dict name -> value), not a \
+                 string"
+                .to_string(),
+        ));
+    } else {
+        let names: Vec<String> = locked.extract().map_err(|_| {
+            invalid(
+                py,
+                "locked_joints must be a list of joint names or a dict name -> value".to_string(),
+            )
+        })?;
+        (names, Vec::new())
+    };
+    let q = match reference {
+        Some(r) => to_vector(py, r, "q_reference", model.nq)?,
+        None => neutral(&model),
+    };
+    guarded_detached(py, move || {
+        let mut q = q;
+        set_joint_values(&model, &mut q, &values)?;
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        reduced(&model, &names, &q)
+    })
+}
+
+/// Issues the loader's warnings as one `gzmp.ModelWarning` (a `UserWarning` when the Python
+/// package is not importable), listing the first dozen.
+fn warn_loaded(py: Python<'_>, source: &str, model: &Model) -> PyResult<()> {
+    const SHOWN: usize = 12;
+    let all = &model.warnings;
+    if all.is_empty() {
+        return Ok(());
+    }
+    let mut message = format!(
+        "{source}: loaded with {} warning{} (Model.warnings lists them):",
+        all.len(),
+        if all.len() == 1 { "" } else { "s" }
+    );
+    for w in all.iter().take(SHOWN) {
+        message.push_str("\n  ");
+        message.push_str(w);
+    }
+    if all.len() > SHOWN {
+        message.push_str(&format!("\n  … and {} more", all.len() - SHOWN));
+    }
+    let category = py
+        .import("gzmp.errors")
+        .and_then(|m| m.getattr("ModelWarning"))
+        .unwrap_or_else(|_| py.get_type::<pyo3::exceptions::PyUserWarning>().into_any());
+    let text = std::ffi::CString::new(message.replace('\0', " "))
+        .map_err(|e| invalid(py, e.to_string()))?;
+    PyErr::warn(py, &category, &text, 1)
+}
+
 #[pymethods]
 impl PyModel {
-    /// Loads a URDF file. `floating_base` gives the root link a free-flyer joint.
+    /// Loads a URDF file. `floating_base` gives the root link a free-flyer joint;
+    /// `package_dirs` are searched for `package://` and relative mesh filenames (then
+    /// `ROS_PACKAGE_PATH`, then the folders above the file); `strict` refuses questionable
+    /// inertias instead of warning; `locked_joints` (names, or names → values) are fixed at
+    /// their values in `reference` (full model's q, default neutral), as `reduced` does.
     #[staticmethod]
-    #[pyo3(signature = (path, floating_base = true, gravity = None))]
+    #[pyo3(signature = (path, floating_base = true, gravity = None, *, package_dirs = None,
+                        strict = false, locked_joints = None, reference = None))]
+    #[allow(clippy::too_many_arguments)]
     fn from_urdf(
         py: Python<'_>,
         path: std::path::PathBuf,
         floating_base: bool,
         gravity: Option<&Bound<'_, PyAny>>,
+        package_dirs: Option<Vec<std::path::PathBuf>>,
+        strict: bool,
+        locked_joints: Option<&Bound<'_, PyAny>>,
+        reference: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let options = UrdfOptions {
             floating_base,
             gravity: gravity_vector(py, gravity)?,
+            strict,
+            package_dirs: package_dirs.unwrap_or_default(),
         };
         if !path.exists() {
             return Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!(
@@ -378,25 +348,64 @@ impl PyModel {
                 path.display()
             )));
         }
+        let source = path.display().to_string();
         let model = guarded_detached(py, move || model_from_urdf_file(&path, &options))?;
+        let model = lock(py, model, locked_joints, reference)?;
+        warn_loaded(py, &source, &model)?;
         Ok(Self::wrap(model))
     }
 
-    /// Parses a URDF document given as text.
+    /// Parses a URDF document given as text (options as `from_urdf`; relative mesh filenames
+    /// are looked up in `package_dirs` only).
     #[staticmethod]
-    #[pyo3(signature = (xml, floating_base = true, gravity = None))]
+    #[pyo3(signature = (xml, floating_base = true, gravity = None, *, package_dirs = None,
+                        strict = false, locked_joints = None, reference = None))]
+    #[allow(clippy::too_many_arguments)]
     fn from_urdf_string(
         py: Python<'_>,
         xml: String,
         floating_base: bool,
         gravity: Option<&Bound<'_, PyAny>>,
+        package_dirs: Option<Vec<std::path::PathBuf>>,
+        strict: bool,
+        locked_joints: Option<&Bound<'_, PyAny>>,
+        reference: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let options = UrdfOptions {
             floating_base,
             gravity: gravity_vector(py, gravity)?,
+            strict,
+            package_dirs: package_dirs.unwrap_or_default(),
         };
         let model = guarded_detached(py, move || model_from_urdf_str(&xml, &options))?;
+        let model = lock(py, model, locked_joints, reference)?;
+        let source = format!("URDF {:?}", model.name);
+        warn_loaded(py, &source, &model)?;
         Ok(Self::wrap(model))
+    }
+
+    /// The model with `locked_joints` fixed (Pinocchio's `buildReducedModel`): a list of joint
+    /// names locked at their values in `q_reference` (the full model's q, (nq,); default
+    /// neutral), or a mapping name → value (angle [rad] or offset [m]) written over it.
+    /// Locked bodies are merged into their parents; frames and collision shapes are kept.
+    #[pyo3(signature = (locked_joints, q_reference = None))]
+    fn reduced(
+        &self,
+        py: Python<'_>,
+        locked_joints: &Bound<'_, PyAny>,
+        q_reference: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let model = lock(py, (*self.model).clone(), Some(locked_joints), q_reference)?;
+        Ok(Self::wrap(model))
+    }
+
+    /// What the loader tolerated, one message each naming the link or joint: questionable
+    /// inertias (point masses, semi-definite or round-off tensors — clamped —, triangle
+    /// inequality, massless links with inertia), collision meshes not loaded, repeated
+    /// elements. Also issued as one `gzmp.ModelWarning` when the model is loaded.
+    #[getter]
+    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, &self.model.warnings)
     }
 
     /// Robot name from the URDF.
@@ -493,6 +502,18 @@ impl PyModel {
         array(py, &v, &[v.len()])
     }
     /// Effort limits of the moving joints, (n_joints,) [N·m or N] (inf when absent).
+    #[getter]
+    /// Reflected rotor inertia of each joint, (n_joints,) [kg·m² or kg] (0: none).
+    fn armature<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let a: Vec<f64> = self
+            .model
+            .bodies
+            .iter()
+            .filter(|b| b.kind != JointKind::FreeFlyer)
+            .map(|b| b.armature)
+            .collect();
+        array(py, &a, &[a.len()])
+    }
     #[getter]
     fn effort_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let v: Vec<f64> = self
@@ -599,7 +620,7 @@ impl PyModel {
             state_arg(py, a, "a", n)?,
         );
         let fe = self.f_ext(py, f_ext)?;
-        let empty = StateArg {
+        let empty = BatchArg {
             data: Vec::new(),
             batch: None,
             len: 0,
@@ -614,7 +635,7 @@ impl PyModel {
             move |model, d, x, o| {
                 let q = checked_configuration(model, x[0], "q")?;
                 let ext = has_ext.then(|| forces(x[3]));
-                rnea(model, d, &q, x[1], x[2], ext.as_deref(), true);
+                rnea(model, d, &q, x[1], x[2], ext.as_deref(), Gravity::Included);
                 o.copy_from_slice(&d.out);
                 Ok(())
             },
@@ -639,7 +660,7 @@ impl PyModel {
             state_arg(py, tau, "tau", n)?,
         );
         let fe = self.f_ext(py, f_ext)?;
-        let empty = StateArg {
+        let empty = BatchArg {
             data: Vec::new(),
             batch: None,
             len: 0,
@@ -697,7 +718,7 @@ impl PyModel {
             move |model, d, x, o| {
                 let q = checked_configuration(model, x[0], "q")?;
                 let zero = vec![0.0; model.nv];
-                rnea(model, d, &q, x[1], &zero, None, true);
+                rnea(model, d, &q, x[1], &zero, None, Gravity::Included);
                 o.copy_from_slice(&d.out);
                 Ok(())
             },
@@ -716,7 +737,7 @@ impl PyModel {
         self.run(py, &[("q", &q)], &[self.model.nv], out, |model, d, x, o| {
             let q = checked_configuration(model, x[0], "q")?;
             let zero = vec![0.0; model.nv];
-            rnea(model, d, &q, &zero, &zero, None, true);
+            rnea(model, d, &q, &zero, &zero, None, Gravity::Included);
             o.copy_from_slice(&d.out);
             Ok(())
         })

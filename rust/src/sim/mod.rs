@@ -1,6 +1,8 @@
 //! A rapier-based physics simulator for floating-base robots built from a gzmp `Model`:
-//! torque input, state in gzmp's convention, contact wrenches and the measured ZMP, pushes and
-//! the paper's random disturbance.
+//! torque input and an implicit joint PD (position actuators) with effort limits and armature,
+//! state in gzmp's convention, contact wrenches and the measured ZMP, pushes and the paper's
+//! random disturbance. The feet are data ([`Foot`]: a link's URDF shapes or a [`Sole`] box);
+//! the other URDF shapes collide or not ([`Collisions`]).
 //!
 //! * [`world`]: building the rapier world (bodies, multibody joints, colliders, ground).
 //! * [`simulator`]: stepping, reading and writing the state.
@@ -16,5 +18,5 @@ pub mod world;
 
 pub use contacts::{ContactReport, ContactWrench};
 pub use disturbance::{Push, RandomDisturbance};
-pub use simulator::Simulator;
-pub use world::SimSettings;
+pub use simulator::{JointPd, Simulator};
+pub use world::{Collisions, EffortLimit, Foot, JointValues, SimSettings, Sole};
