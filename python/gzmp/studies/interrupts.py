@@ -3,7 +3,9 @@
 Python turns SIGINT into :class:`KeyboardInterrupt`; :func:`stop_on_sigterm` does the same for
 SIGTERM while a study runs, so both unwind through the same ``finally`` blocks (workers stopped,
 the journal closed) and leave as :class:`StudyInterrupted`, which says what was kept and how to
-resume. The CLI exits with ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
+resume. The CLI exits with ``128 + signum`` (130 for SIGINT, 143 for SIGTERM). Bookkeeping that
+must not be cut in half (a row and its count, a trial's state in the study database) runs
+:func:`deferred`: a signal that arrives meanwhile is delivered when it ends.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["StudyInterrupted", "interrupted", "stop_on_sigterm"]
+__all__ = ["StudyInterrupted", "deferred", "interrupted", "stop_on_sigterm"]
+
+_STOPS = (signal.SIGINT, signal.SIGTERM)
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -62,3 +66,27 @@ def stop_on_sigterm() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Within: SIGINT and SIGTERM are held, and delivered (to the handlers they had) when the
+    block ends. Main thread only (elsewhere a no-op, as signals only reach the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    before = {s: signal.getsignal(s) for s in _STOPS}
+
+    def hold(signum: int, frame: Any) -> None:
+        held.append(signum)
+
+    for s in _STOPS:
+        signal.signal(s, hold)
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+        if held:
+            signal.raise_signal(held[0])

@@ -13,7 +13,7 @@ from typing import Any
 from gzmp import config
 from gzmp.errors import InvalidArgumentError
 from gzmp.studies.backends import Backend, check_backend
-from gzmp.studies.interrupts import interrupted, stop_on_sigterm
+from gzmp.studies.interrupts import deferred, interrupted, stop_on_sigterm
 from gzmp.studies.journal import FolderLock, Journal, claim_folder, write_parquet
 from gzmp.studies.rows import METRICS, TIMING
 from gzmp.studies.runs import config_hash, plain, plan_runs, run_id
@@ -73,10 +73,11 @@ def sweep(
                 if todo:
                     with Backend(backend, workers, ray_address) as pool:
                         for row in pool.unordered(data, todo):
-                            rows[row["run_id"]] = row
-                            if journal is not None:
-                                journal.append(row)
-                            finished += 1
+                            with deferred():  # the row, on disk and counted, or not at all
+                                rows[row["run_id"]] = row
+                                if journal is not None:
+                                    journal.append(row)
+                                finished += 1
                             bar.update(finished, len(runs))
         except KeyboardInterrupt as e:
             kept = (

@@ -33,7 +33,7 @@ from typing import Any
 from gzmp import config
 from gzmp.errors import InvalidArgumentError
 from gzmp.studies.backends import Backend, check_backend
-from gzmp.studies.interrupts import interrupted, stop_on_sigterm
+from gzmp.studies.interrupts import deferred, interrupted, stop_on_sigterm
 from gzmp.studies.journal import FolderLock
 from gzmp.studies.runs import check_distribution, config_hash
 from gzmp.studies.spec import base_mapping
@@ -134,13 +134,7 @@ def tune(
         try:
             with stop_on_sigterm(), Backend(backend, workers, ray_address) as pool:
                 for done in range(remaining):
-                    trial = study.ask()
-                    try:
-                        values = _evaluate_trial(trial, space, seeds, data, pool, ham_bound, modern)
-                    except BaseException:
-                        study.tell(trial, state=optuna.trial.TrialState.FAIL)  # not left RUNNING
-                        raise
-                    study.tell(trial, values)
+                    _run_trial(study, space, seeds, data, pool, ham_bound, modern)
                     finished += 1
                     bar.update(done + 1, remaining)
         except KeyboardInterrupt as e:
@@ -231,19 +225,41 @@ def _write_outputs(
     plot_pareto(result, folder / "pareto.png", ham_bound)
 
 
-def _evaluate_trial(
-    trial: Any,
+def _run_trial(
+    study: Any,
     space: Mapping[str, Any],
     seeds: int,
     data: Mapping[str, Any],
     pool: Backend,
     ham_bound: float | None,
     modern: bool,
+) -> None:
+    """One trial: its weights asked for, walked over the seeds, its objectives told. Only the
+    walks can be interrupted (Ctrl-C, SIGTERM): a signal during Optuna's database work waits
+    for it to end, so a trial cut short is told failed, never left RUNNING."""
+    import optuna
+
+    trial = None
+    try:
+        with deferred():
+            trial = study.ask()
+            params = {k: _suggest(trial, k, d) for k, d in space.items()}
+        rows = pool.map(data, [{**params, "walk.disturbance.seed": s} for s in range(seeds)])
+        with deferred():
+            study.tell(trial, _objectives(trial, rows, ham_bound, modern))
+            trial = None
+    except BaseException:
+        if trial is not None:
+            with deferred():
+                study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        raise
+
+
+def _objectives(
+    trial: Any, rows: list[dict[str, Any]], ham_bound: float | None, modern: bool
 ) -> list[float]:
-    """Walks one trial's weights over the seeds; records constraints; returns the objectives."""
-    params = {k: _suggest(trial, k, d) for k, d in space.items()}
-    runs = [{**params, "walk.disturbance.seed": s} for s in range(seeds)]
-    rows = pool.map(data, runs)
+    """Records a trial's rows and constraints (it fell or a run failed; HAM over the bound);
+    returns its objectives (worst ZMP error, max pattern HAM; 1e9 when a run failed)."""
     bad = [r["error"] for r in rows if r["error"]]
     fell = any(bool(r["fell"]) for r in rows)
     zmp = max(r["zmp_error_max_m"] for r in rows) if not bad else math.inf
