@@ -346,6 +346,18 @@ def test_study_interrupted_carries_its_signal() -> None:
     assert again.signum == signal.SIGTERM and str(again) == "sweep interrupted"
 
 
+def test_signals_wait_for_the_bookkeeping() -> None:
+    from gzmp.studies.interrupts import deferred
+
+    reached = False
+    with pytest.raises(KeyboardInterrupt):
+        with deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # a SIGINT would have been raised by now
+            reached = True
+    assert reached and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 # ---------------------------------------------------------------------- tuning
 
 
