@@ -49,10 +49,11 @@ from gzmp.errors import (
 from gzmp.footsteps import FootstepPlan, paper_walk
 
 _SUBMODULES = (
-    "animation", "bench", "cli", "config", "experiments", "footsteps", "planning", "plotting",
-    "prediction", "progress", "replanning", "scenario", "sweeps", "tuning", "walking",
+    "analysis", "animation", "bench", "cli", "config", "experiments", "footsteps", "planning",
+    "plotting", "prediction", "progress", "replanning", "scenario", "studies", "sweeps", "tuning",
+    "walking",
 )  # fmt: skip
-_FUNCTIONS = {"sweep": "gzmp.sweeps", "tune": "gzmp.tuning"}
+_FUNCTIONS = {"sweep": "gzmp.studies", "tune": "gzmp.studies"}
 
 
 def __getattr__(name: str) -> object:
