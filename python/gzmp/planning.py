@@ -413,6 +413,21 @@ def _times(plan: Any, dt: float, start: int) -> FloatArray:
     return np.arange(int(start), n, dtype=float) * dt
 
 
+def _timing_of(plan: Any) -> dict[str, Any]:
+    """The timing and geometry fields a :class:`StepPlan` takes from a plan."""
+    return {
+        "single_support": plan.single_support,
+        "double_support": plan.double_support,
+        "start_duration": plan.start_duration,
+        "end_duration": plan.end_duration,
+        "swing_height": plan.swing_height,
+        "foot_length": plan.foot_length,
+        "foot_width": plan.foot_width,
+        "step_width": plan.step_width,
+        "stride": abs(plan.stride),
+    }
+
+
 @dataclass(frozen=True, eq=False)
 class StepPlan:
     """A walk as explicit footholds and times (module docstring).
@@ -477,15 +492,7 @@ class StepPlan:
         reference and trajectories)."""
         return cls(
             steps=plan.footsteps(),
-            single_support=plan.single_support,
-            double_support=plan.double_support,
-            start_duration=plan.start_duration,
-            end_duration=plan.end_duration,
-            swing_height=plan.swing_height,
-            foot_length=plan.foot_length,
-            foot_width=plan.foot_width,
-            step_width=plan.step_width,
-            stride=abs(plan.stride),
+            **_timing_of(plan),
         )
 
     @classmethod
@@ -519,15 +526,7 @@ class StepPlan:
                 time=np.concatenate([np.zeros(2), lo + plan.single_support]),
                 liftoff=np.concatenate([np.full(2, np.nan), lo]),
             ),
-            single_support=plan.single_support,
-            double_support=plan.double_support,
-            start_duration=plan.start_duration,
-            end_duration=plan.end_duration,
-            swing_height=plan.swing_height,
-            foot_length=plan.foot_length,
-            foot_width=plan.foot_width,
-            step_width=plan.step_width,
-            stride=abs(plan.stride),
+            **_timing_of(plan),
         )
 
     def _append(
