@@ -305,11 +305,11 @@ class Config:
         return self.robot.step_limits.resolved(self.built_robot())
 
     def planned(self) -> Any:
-        """The plan the walk follows: :attr:`plan` itself, or with ``[plan] target`` the
-        footsteps planned to it within the robot's step limits (a
-        :class:`gzmp.planning.StepPlan`, cached)."""
-        if self.plan is None or self.plan.target is None:
-            return self.plan
+        """The plan the walk follows, a :class:`gzmp.Plan` (cached): :attr:`plan`'s footholds
+        (:meth:`gzmp.FootstepPlan.plan`), or with ``[plan] target`` the footsteps planned to it
+        within the robot's step limits."""
+        if self.plan.target is None:
+            return self.plan.plan()
         cached = self.__dict__.get("_planned")
         if cached is None:
             from gzmp.planning import plan_to_target

@@ -1,4 +1,4 @@
-"""Footstep plans: ZMP reference, support polygons and swing-foot trajectories.
+"""Parametric walks (:class:`FootstepPlan`, the ``[plan]`` table) and the data types of a plan.
 
 World frame: x forward, y left, z up; SI units. Yaw is in radians, counter-clockwise
 about z, and unwrapped (it accumulates ``turn`` per step, never wrapped to (-pi, pi]).
@@ -20,14 +20,17 @@ Timing. ``start_duration`` of double support, then ``n_steps`` steps of
 down), then ``end_duration`` of standing. The defaults (the paper's walk) last
 1 + 9 x (0.85 + 0.15) + 1 = 11 s.
 
-ZMP reference. Piecewise linear in time (Kajita's reference): it rests at the midpoint
-of the initial feet, moves to the first support foot during the last
-``double_support`` seconds of the start phase, sits at the support-foot centre in each
-single support, moves linearly from the old to the new support-foot centre in each
-double support, and after the last touchdown moves to the midpoint of the final feet
-(during that double support) and rests there. Every move happens while both feet are
-down, along a segment between points of the two soles, so the reference lies inside
-the support polygon at every instant.
+Curves. A :class:`FootstepPlan` is the parametric *description* of a walk; :meth:`FootstepPlan.plan`
+builds the walk itself, a :class:`gzmp.Plan` (footholds and times), which computes the ZMP
+reference, the sole trajectories and the support polygons in Rust, once. The curve methods of
+a :class:`FootstepPlan` (``zmp_reference``, ``swing_trajectories``, ``support_polygon(s)``,
+``phases``, ``samples``, ``sample_times``, ``duration``) are those of its plan. The ZMP
+reference (Kajita's, piecewise linear in time) rests at the midpoint of the initial feet, moves
+to the first support foot during the last ``double_support`` seconds of the start phase, sits at
+the support-foot centre in each single support, moves linearly from the old to the new
+support-foot centre in each double support, and after the last touchdown moves to the midpoint
+of the final feet (during that double support) and rests there: every move happens while both
+feet are down, so the reference lies inside the support polygon at every instant.
 
 Footsteps are indexed k = 0..n_steps+1 with alternating sides: k = 0 is the initial
 pose of the first swing foot, k = 1 the initial support foot, and footstep k >= 2 is
@@ -50,6 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gzmp import robots
+from gzmp._gzmp import Plan
 from gzmp.errors import InvalidArgumentError
 
 __all__ = [
@@ -57,6 +61,8 @@ __all__ = [
     "FootTrajectory",
     "FootstepPlan",
     "Footsteps",
+    "Plan",
+    "Retarget",
     "paper_walk",
 ]
 
@@ -67,8 +73,6 @@ LEFT = 1
 """Side code of the left foot in :attr:`Footsteps.side`."""
 RIGHT = -1
 """Side code of the right foot in :attr:`Footsteps.side`."""
-
-_EPS_T = 1e-9  # [s] tolerance on phase boundaries against round-off in k * dt
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +123,8 @@ class FootTrajectory:
 
 @dataclass(frozen=True, eq=False)
 class FootTrajectories:
-    """Both feet over the walk: ``time (N,) [s]``, ``left`` and ``right``."""
+    """Both feet over the walk: ``time (N,) [s]``, ``left`` and ``right``
+    (:meth:`gzmp.Plan.swing_trajectories`)."""
 
     time: FloatArray
     left: FootTrajectory
@@ -134,6 +139,20 @@ class FootTrajectories:
         raise InvalidArgumentError(f"side must be 'left' or 'right', got {side!r}")
 
 
+@dataclass(frozen=True)
+class Retarget:
+    """A swing changed in the air (:attr:`gzmp.Plan.retargets`): footstep ``footstep`` was
+    heading for ``position`` [m], ``yaw`` [rad] with touchdown at ``touchdown`` [s] until time
+    ``at`` [s]; from ``at`` it goes to the plan's (or the next retarget's) foothold and
+    touchdown."""
+
+    footstep: int
+    at: float
+    position: tuple[float, float]
+    yaw: float
+    touchdown: float
+
+
 def _real(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise InvalidArgumentError(f"{name} must be a real number, got {value!r}")
@@ -143,26 +162,7 @@ def _real(name: str, value: object) -> float:
     return x
 
 
-def _min_jerk(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Min-jerk quintic s(tau), 0 -> 1 with zero first and second derivatives at both
-    ends; returns s, ds/dtau, d2s/dtau2."""
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
-    return s, ds, dds
-
-
-def _bump(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """h(tau) = 64 tau^3 (1 - tau)^3: 0 -> 1 (at tau = 1/2) -> 0 with zero first and
-    second derivatives at both ends; returns h, dh/dtau, d2h/dtau2."""
-    a = tau * (1.0 - tau)
-    h = 64.0 * a**3
-    dh = 192.0 * a**2 * (1.0 - 2.0 * tau)
-    ddh = 384.0 * a * ((1.0 - 2.0 * tau) ** 2 - a)
-    return h, dh, ddh
-
-
-MAX_SAMPLES = 50_000_000
+MAX_SAMPLES: int = Plan.MAX_SAMPLES
 """Most samples a plan is cut into (400 MB per (N, 2) float64 array; about 69 h at 5 ms)."""
 
 
@@ -296,205 +296,107 @@ class FootstepPlan:
         """This plan without its ``target`` and ``replan`` (the parametric walk)."""
         return dataclasses.replace(self, target=None, replan=())
 
-    # ------------------------------------------------------------------ timing
-
     @property
     def step_duration(self) -> float:
         """[s] one step: single support + double support."""
         return self.single_support + self.double_support
 
-    @property
-    def duration(self) -> float:
-        """[s] the whole walk: start + n_steps steps + end."""
-        return self.start_duration + self.n_steps * self.step_duration + self.end_duration
-
-    def _check_dt(self, dt: float) -> float:
-        dt = _real("dt", dt)
-        if dt <= 0.0:
-            raise InvalidArgumentError(f"dt must be positive, got {dt}")
-        shortest = min(
-            ("single_support", self.single_support),
-            ("double_support", self.double_support),
-            ("start_duration", self.start_duration),
-            ("end_duration", self.end_duration),
-            key=lambda item: item[1],
-        )
-        if dt > shortest[1]:
-            name, value = shortest
-            raise InvalidArgumentError(
-                f"dt must not exceed the shortest phase ({name} = {value} s), got {dt}"
-            )
-        return dt
-
-    def samples(self, dt: float) -> int:
-        """Number of samples N = round(duration / dt) at period ``dt`` [s] (at most
-        :data:`MAX_SAMPLES`)."""
-        n = round(self.duration / self._check_dt(dt))
-        if n > MAX_SAMPLES:
-            raise InvalidArgumentError(
-                f"dt = {dt} s samples the {self.duration} s plan {n:.3g} times; at most "
-                f"{MAX_SAMPLES} samples (use a larger dt or a shorter plan)"
-            )
-        return n
-
-    def sample_times(self, dt: float) -> FloatArray:
-        """``(N,)`` [s] sample times t_k = k * dt, k = 0..N-1."""
-        return np.arange(self.samples(dt), dtype=float) * self._check_dt(dt)
+    def params(self) -> dict[str, float]:
+        """The timing and geometry a :class:`gzmp.Plan` takes from this walk (keyword arguments
+        of :meth:`gzmp.Plan.from_footholds`; the stride as a length, ``abs(stride)``)."""
+        return {
+            "single_support": self.single_support,
+            "double_support": self.double_support,
+            "start_duration": self.start_duration,
+            "end_duration": self.end_duration,
+            "swing_height": self.swing_height,
+            "foot_length": self.foot_length,
+            "foot_width": self.foot_width,
+            "step_width": self.step_width,
+            "stride": abs(self.stride),
+        }
 
     # --------------------------------------------------------------- footholds
 
-    def footsteps(self) -> Footsteps:
-        """The footholds, initial feet first, then one per step (:class:`Footsteps`)."""
-        if self.target is not None:
-            raise InvalidArgumentError(
-                f"this plan walks to target = {list(self.target)}: its footsteps come from the "
-                f"robot's step limits (Config.planned(), or gzmp.planning.plan_to_target(plan, "
-                f"plan.target, limits))"
-            )
-        n, k_total = self.n_steps, self.n_steps + 2
+    def initial_stance(self) -> tuple[FloatArray, FloatArray]:
+        """The initial feet ``(left, right)``, each ``[x, y, yaw]``: side by side at the
+        origin, ``step_width`` apart, heading 0."""
+        half = 0.5 * self.step_width
+        return np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0])
+
+    def footholds(self) -> FloatArray:
+        """``(n_steps, 3)`` ``[x, y, yaw]`` of the steps, the first of ``first_swing``'s foot
+        (placement: the module docstring)."""
+        n = self.n_steps
         first = LEFT if self.first_swing == "left" else RIGHT
-        side = np.array([first * (-1) ** k for k in range(k_total)], dtype=np.int64)
+        side = first * (-1.0) ** np.arange(n)
         heading = self.turn * np.arange(n + 1, dtype=float)
         centre = np.zeros((n + 1, 2))
         for i in range(1, n + 1):
             chord = 0.5 * (heading[i - 1] + heading[i])
             centre[i] = centre[i - 1] + self.stride * np.array([math.cos(chord), math.sin(chord)])
-        # centre-line pose of footstep k
-        pose = np.concatenate(([0, 0], np.arange(1, n + 1)))
-        yaw = heading[pose]
+        yaw = heading[1:]
         normal = np.column_stack((-np.sin(yaw), np.cos(yaw)))
-        position = centre[pose] + (0.5 * self.step_width * side)[:, None] * normal
-        liftoff = np.full(k_total, np.nan)
-        liftoff[2:] = self.start_duration + np.arange(n) * self.step_duration
-        time = np.zeros(k_total)
-        time[2:] = liftoff[2:] + self.single_support
-        return Footsteps(position=position, yaw=yaw, side=side, time=time, liftoff=liftoff)
+        position = centre[1:] + (0.5 * self.step_width * side)[:, None] * normal
+        return np.column_stack([position, yaw])
 
-    def _schedule(self, t: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
-        """Per time: newest landed footstep, swinging footstep (or -1), swing tau."""
-        rel = (t - self.start_duration) / self.step_duration
-        i = np.floor(rel + _EPS_T / self.step_duration).astype(np.int64)
-        local = t - self.start_duration - i * self.step_duration
-        swing = (i >= 0) & (i < self.n_steps) & (local < self.single_support - _EPS_T)
-        landed = np.clip(np.where(swing, i, i + 1), 0, self.n_steps)
-        swinging = np.where(swing, i + 2, -1)
-        tau = np.where(swing, np.clip(local / self.single_support, 0.0, 1.0), 0.0)
-        return landed + 1, swinging, tau
+    def plan(self) -> Plan:
+        """The walk as a :class:`gzmp.Plan`: the initial feet, then one foothold per step at
+        the nominal timing (cached). A plan with a ``target`` has no footholds of its own: they
+        come from the robot's step limits (:meth:`gzmp.config.Config.planned`)."""
+        cached = self.__dict__.get("_plan")
+        if cached is None:
+            if self.target is not None:
+                raise InvalidArgumentError(
+                    f"this plan walks to target = {list(self.target)}: its footsteps come from "
+                    f"the robot's step limits (Config.planned(), or "
+                    f"gzmp.planning.plan_to_target(plan, plan.target, limits))"
+                )
+            left, right = self.initial_stance()
+            cached = Plan.from_footholds(
+                left, right, self.footholds(), first_swing=self.first_swing, **self.params()
+            )
+            object.__setattr__(self, "_plan", cached)
+        return cached
+
+    def footsteps(self) -> Footsteps:
+        """The footholds, initial feet first, then one per step (:meth:`gzmp.Plan.footsteps`)."""
+        return self.plan().footsteps()
+
+    # ----------------------------------------------- the curves: those of plan()
+
+    @property
+    def duration(self) -> float:
+        """[s] the whole walk: start + n_steps steps + end (:attr:`gzmp.Plan.duration`)."""
+        return self.plan().duration
+
+    def samples(self, dt: float) -> int:
+        """:meth:`gzmp.Plan.samples`."""
+        return self.plan().samples(dt)
+
+    def sample_times(self, dt: float) -> FloatArray:
+        """:meth:`gzmp.Plan.sample_times`."""
+        return self.plan().sample_times(dt)
 
     def phases(self, dt: float) -> NDArray[np.str_]:
-        """``(N,)`` label per sample at t_k = k * dt: ``"left"`` or ``"right"`` (the
-        foot supporting alone) or ``"double"``."""
-        steps = self.footsteps()
-        _, swinging, _ = self._schedule(self.sample_times(dt))
-        support_side = steps.side[np.maximum(swinging - 1, 0)]
-        label = np.where(support_side == LEFT, "left", "right")
-        return np.where(swinging >= 0, label, "double")
+        """:meth:`gzmp.Plan.phases`."""
+        return self.plan().phases(dt)
 
     def support_polygon(self, t: float) -> FloatArray:
-        """``(V, 2)`` [m] counter-clockwise support polygon at time ``t`` [s].
+        """:meth:`gzmp.Plan.support_polygon`."""
+        return self.plan().support_polygon(t)
 
-        One sole box in single support, the convex hull of both in double support (computed
-        by the walk's own polygon code, ``gzmp._gzmp.support_polygon``). Before 0 the initial
-        stance applies, after :attr:`duration` the final stance.
-        """
-        from gzmp._gzmp import support_polygon
-
-        t = _real("t", t)
-        steps = self.footsteps()
-        newest, swinging, _ = self._schedule(np.array([t]))
-        feet = [int(swinging[0]) - 1] if swinging[0] >= 0 else [int(newest[0]), int(newest[0]) - 1]
-        soles = np.array([[*steps.position[k], steps.yaw[k]] for k in feet])
-        return np.asarray(support_polygon(soles, (self.foot_length, self.foot_width)))
-
-    def support_polygons(self, t: FloatArray, max_vertices: int = 8) -> tuple[FloatArray, IntArray]:
-        """The support polygons at many times at once: a table ``(P, max_vertices, 2)`` [m] of
-        the distinct polygons (counter-clockwise, NaN-padded) and ``(N,)`` indices into it, one
-        per time in ``t`` ``(N,)`` [s]; ``table[index[k]]`` is :meth:`support_polygon` (t[k])."""
-        t = np.asarray(t, dtype=np.float64)
-        if t.ndim != 1 or not np.all(np.isfinite(t)):
-            raise InvalidArgumentError(f"t must be a finite (N,) array of times, got {t.shape}")
-        newest, swinging, _ = self._schedule(t)
-        keys = np.where(swinging >= 0, -swinging, newest)  # < 0: single support on a foot
-        distinct, index = np.unique(keys, return_inverse=True)
-        table = np.full((len(distinct), max_vertices, 2), np.nan)
-        first = np.zeros(len(distinct), dtype=np.int64)
-        first[index[::-1]] = np.arange(len(t))[::-1]  # the first sample of each polygon
-        for j in range(len(distinct)):
-            poly = self.support_polygon(float(t[first[j]]))
-            table[j, : len(poly)] = poly[:max_vertices]
-        return table, index.astype(np.int64)
-
-    # ----------------------------------------------------------- trajectories
+    def support_polygons(self, t: FloatArray) -> tuple[FloatArray, IntArray]:
+        """:meth:`gzmp.Plan.support_polygons`."""
+        return self.plan().support_polygons(t)
 
     def zmp_reference(self, dt: float) -> FloatArray:
-        """``(N, 2)`` [m] ZMP reference p_d(k) at t_k = k * dt, piecewise linear in time
-        (module docstring)."""
-        t = self.sample_times(dt)
-        steps = self.footsteps()
-        pos, ds, t0 = steps.position, self.double_support, self.start_duration
-        knot_t: list[float] = [0.0]
-        knot_p: list[FloatArray] = [0.5 * (pos[0] + pos[1])]
-        shift = min(ds, t0)
-        if t0 - shift > 0.0:
-            knot_t.append(t0 - shift)
-            knot_p.append(knot_p[0])
-        knot_t.append(t0)
-        knot_p.append(pos[1])
-        last = len(steps) - 1
-        for k in range(2, last + 1):
-            knot_t.append(float(steps.time[k]))
-            knot_p.append(pos[k - 1])
-            knot_t.append(float(steps.time[k]) + ds)
-            knot_p.append(pos[k] if k < last else 0.5 * (pos[last - 1] + pos[last]))
-        kp = np.array(knot_p)
-        return np.column_stack([np.interp(t, knot_t, kp[:, j]) for j in range(2)])
+        """:meth:`gzmp.Plan.zmp_reference`."""
+        return self.plan().zmp_reference(dt)
 
     def swing_trajectories(self, dt: float) -> FootTrajectories:
-        """Sole-centre trajectories of both feet at t_k = k * dt.
-
-        A swing moves x, y and yaw along a minimum-jerk quintic and lifts z along
-        ``swing_height * 64 tau^3 (1 - tau)^3`` (apex at mid-swing), tau = swing time /
-        single_support; velocity and acceleration vanish at lift-off and touchdown. A
-        foot on the ground is stationary at its foothold with z = 0.
-        """
-        dt = self._check_dt(dt)
-        t = self.sample_times(dt)
-        steps = self.footsteps()
-        newest, swinging, tau = self._schedule(t)
-        s, ds, dds = _min_jerk(tau)
-        h, dh, ddh = _bump(tau)
-        ss = self.single_support
-        n = t.shape[0]
-        feet: dict[int, FootTrajectory] = {}
-        for code in (LEFT, RIGHT):
-            # the foot's newest foothold: the newest landed footstep or, as sides
-            # alternate, the one before it
-            home = np.where(steps.side[newest] == code, newest, newest - 1)
-            moving = (swinging >= 0) & (steps.side[np.maximum(swinging, 0)] == code)
-            start = np.where(moving, swinging - 2, home)
-            goal = np.where(moving, swinging, home)
-            dp = steps.position[goal] - steps.position[start]
-            dyaw = steps.yaw[goal] - steps.yaw[start]
-            sm = np.where(moving, s, 0.0)
-            position = np.zeros((n, 3))
-            velocity = np.zeros((n, 3))
-            acceleration = np.zeros((n, 3))
-            position[:, :2] = steps.position[start] + dp * sm[:, None]
-            velocity[:, :2] = dp * (np.where(moving, ds, 0.0) / ss)[:, None]
-            acceleration[:, :2] = dp * (np.where(moving, dds, 0.0) / ss**2)[:, None]
-            position[:, 2] = np.where(moving, self.swing_height * h, 0.0)
-            velocity[:, 2] = np.where(moving, self.swing_height * dh / ss, 0.0)
-            acceleration[:, 2] = np.where(moving, self.swing_height * ddh / ss**2, 0.0)
-            feet[code] = FootTrajectory(
-                position=position,
-                velocity=velocity,
-                acceleration=acceleration,
-                yaw=steps.yaw[start] + dyaw * sm,
-                yaw_rate=dyaw * np.where(moving, ds, 0.0) / ss,
-                yaw_acc=dyaw * np.where(moving, dds, 0.0) / ss**2,
-                contact=~moving,
-            )
-        return FootTrajectories(time=t, left=feet[LEFT], right=feet[RIGHT])
+        """:meth:`gzmp.Plan.swing_trajectories`."""
+        return self.plan().swing_trajectories(dt)
 
 
 def _target(name: str, value: Any) -> tuple[float, ...]:

@@ -1,4 +1,4 @@
-"""Footsteps to a goal, and footstep plans that can change in the middle of a walk.
+"""Footstep placement to a goal: from the initial stance, and from the stance a replan keeps.
 
 Two things live here, both in the world frame of :mod:`gzmp.footsteps` (x forward, y left, z
 up; SI units; yaw counter-clockwise, unwrapped):
@@ -14,24 +14,11 @@ up; SI units; yaw counter-clockwise, unwrapped):
   the feet side by side at the target (a closing step where needed). A target the limits
   cannot reach within ``max_steps`` is an :class:`~gzmp.errors.UnreachableTargetError`.
 
-* :class:`StepPlan`: a walk as explicit footholds and times (any number of steps, any
-  timing, stops in between), with the interface of :class:`gzmp.FootstepPlan` —
-  ``footsteps()``, ``zmp_reference(dt)``, ``swing_trajectories(dt)``, ``support_polygon(t)``
-  — and :meth:`StepPlan.replanned`, which keeps what the robot stands on and replaces the
-  rest. A swing in the air can be retargeted: its trajectory becomes the old one, re-timed
-  by ``φ(t) = t_r + s + c s³`` (s = t − t_r) to the new touchdown, plus a minimum-jerk
-  correction from 0 to the new foothold; position, velocity and acceleration stay
-  continuous at the replan time t_r and vanish at touchdown. Both ZMP reference and
-  trajectories can be sampled from any sample on (``start=``), which is what a replan
-  hands to the closed loop.
+* :func:`footholds_from`: the footholds to a target from the stance a replan of a
+  :class:`gzmp.Plan` keeps (:meth:`gzmp.Plan.stance_at`), for :meth:`gzmp.Plan.replanned`.
 
-ZMP reference of a :class:`StepPlan` (Kajita's, as :class:`gzmp.FootstepPlan`'s): at the
-stance centre at the start; over the last ``double_support`` seconds before the first lift-off
-it moves to the first support foot; in single support it sits at the support foot; in a double
-support of the nominal length it moves linearly from the old to the new support foot; a longer
-double support is a stop (to the midpoint of the feet within ``double_support``, rest, and back
-to the next support foot in the last ``double_support`` seconds); after the last touchdown it
-moves to the midpoint of the final feet and rests for ``end_duration``.
+The walks they make are :class:`gzmp.Plan` objects: footholds and times, whose ZMP reference, sole
+trajectories (retargeted swings included), support polygons and replans are computed in Rust.
 """
 
 from __future__ import annotations
@@ -46,23 +33,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gzmp.errors import InvalidArgumentError, ReplanError, UnreachableTargetError
-from gzmp.footsteps import (
-    LEFT,
-    MAX_SAMPLES,
-    RIGHT,
-    FootstepPlan,
-    Footsteps,
-    FootTrajectories,
-    FootTrajectory,
-    _bump,
-    _min_jerk,
-)
+from gzmp._gzmp import Plan
+from gzmp.errors import InvalidArgumentError, UnreachableTargetError
+from gzmp.footsteps import LEFT, RIGHT, FootstepPlan, Retarget
 from gzmp.robots import StepLimits
 
 __all__ = [
     "Retarget",
-    "StepPlan",
     "StepRegion",
     "plan_footsteps",
     "plan_to_target",
@@ -70,7 +47,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_EPS_T = 1e-9  # [s] tolerance on phase boundaries against round-off in k * dt
 _TOL = 1e-6  # [m] / [rad]: a foot within this of its target has arrived
 FAR_STRIDES = 3.0
 """Farther than this many strides from the target the feet head for it; nearer they turn to the
@@ -393,459 +369,29 @@ def plan_footsteps(
     )
 
 
-@dataclass(frozen=True)
-class Retarget:
-    """A swing changed in the air: footstep ``footstep`` was heading for ``position`` [m],
-    ``yaw`` [rad] with touchdown at ``touchdown`` [s] until time ``at`` [s]; from ``at`` it goes
-    to the plan's (or the next retarget's) foothold and touchdown."""
-
-    footstep: int
-    at: float
-    position: tuple[float, float]
-    yaw: float
-    touchdown: float
-
-
-def _times(plan: Any, dt: float, start: int) -> FloatArray:
-    n = plan.samples(dt)
-    if not (isinstance(start, int | np.integer) and 0 <= start <= n):
-        raise InvalidArgumentError(f"start must be a sample index in [0, {n}], got {start!r}")
-    return np.arange(int(start), n, dtype=float) * dt
-
-
-def _timing_of(plan: Any) -> dict[str, Any]:
-    """The timing and geometry fields a :class:`StepPlan` takes from a plan."""
-    return {
-        "single_support": plan.single_support,
-        "double_support": plan.double_support,
-        "start_duration": plan.start_duration,
-        "end_duration": plan.end_duration,
-        "swing_height": plan.swing_height,
-        "foot_length": plan.foot_length,
-        "foot_width": plan.foot_width,
-        "step_width": plan.step_width,
-        "stride": abs(plan.stride),
-    }
-
-
-@dataclass(frozen=True, eq=False)
-class StepPlan:
-    """A walk as explicit footholds and times (module docstring).
-
-    Attributes:
-        steps: the footholds (:class:`gzmp.footsteps.Footsteps`, initial feet first, sides
-            alternating; ``time`` the touchdowns, ``liftoff`` the lift-offs, increasing).
-        single_support: [s] nominal swing time (of steps added by :meth:`replanned`).
-        double_support: [s] the ZMP's transfer time; a longer double support is a stop.
-        start_duration: [s] standing before a walk restarts from rest.
-        end_duration: [s] standing after the last touchdown (ZMP at the feet's midpoint).
-        swing_height: [m] swing apex.
-        foot_length, foot_width: [m] sole box.
-        step_width: [m] nominal stance width (of the planner).
-        stride: [m] cruise step length (of the planner).
-        retargets: swings changed in the air, in time order.
-    """
-
-    steps: Footsteps
-    single_support: float
-    double_support: float
-    start_duration: float
-    end_duration: float
-    swing_height: float
-    foot_length: float
-    foot_width: float
-    step_width: float
-    stride: float
-    retargets: tuple[Retarget, ...] = ()
-
-    def __post_init__(self) -> None:
-        s = self.steps
-        k = len(s)
-        if k < 2:
-            raise InvalidArgumentError(f"a plan needs the two initial feet, got {k} footsteps")
-        if s.position.shape != (k, 2) or not math.isfinite(float(s.position.sum() + s.yaw.sum())):
-            raise InvalidArgumentError(
-                f"footstep positions (K, 2) and yaws must be finite, got {s.position.shape}"
-            )
-        side = s.side
-        if not (abs(int(side[0])) == 1 and bool((side[1:] == -side[:-1]).all())):
-            raise InvalidArgumentError(f"footstep sides must alternate +1/-1, got {side.tolist()}")
-        if k > 2:
-            lo, td = s.liftoff[2:], s.time[2:]
-            if not (math.isfinite(float(lo.sum())) and bool((td > lo + _EPS_T).all())):
-                raise InvalidArgumentError("every step must lift off before it touches down")
-            if lo[0] < -_EPS_T or bool((lo[1:] < td[:-1] - _EPS_T).any()):
-                raise InvalidArgumentError(
-                    "a step must lift off after the previous touchdown (and at t >= 0)"
-                )
-        for name in ("single_support", "double_support", "start_duration", "end_duration",
-                     "swing_height", "foot_length", "foot_width", "step_width"):  # fmt: skip
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise InvalidArgumentError(f"{name} must be positive, got {value}")
-
-    # ------------------------------------------------------------------ building
-
-    @classmethod
-    def from_plan(cls, plan: FootstepPlan) -> StepPlan:
-        """The footholds and timing of a parametric :class:`gzmp.FootstepPlan` (same ZMP
-        reference and trajectories)."""
-        return cls(
-            steps=plan.footsteps(),
-            **_timing_of(plan),
-        )
-
-    @classmethod
-    def from_footholds(
-        cls,
-        plan: FootstepPlan,
-        poses: Any,
-        sides: Any,
-        *,
-        first_liftoff: float | None = None,
-        initial: Footsteps | None = None,
-    ) -> StepPlan:
-        """A walk from ``plan``'s initial feet through the footholds ``poses`` ``(M, 3)``
-        ``[x, y, yaw]`` of ``sides`` ``(M,)`` (alternating, +1 left), with ``plan``'s timing
-        (the first lift-off at ``first_liftoff``, default its ``start_duration``)."""
-        if initial is None:
-            initial = plan.parametric.footsteps()
-        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        sides = np.asarray(sides, dtype=np.int64).reshape(-1)
-        order = [1, 0] if len(sides) and sides[0] != initial.side[0] else [0, 1]
-        m = len(poses)
-        if m and np.any(sides[1:] == sides[:-1]):
-            raise InvalidArgumentError("footstep sides must alternate")
-        first = plan.start_duration if first_liftoff is None else first_liftoff
-        lo = first + np.arange(m) * (plan.single_support + plan.double_support)
-        return cls(
-            steps=Footsteps(
-                position=np.concatenate([initial.position[order], poses[:, :2]]),
-                yaw=np.concatenate([initial.yaw[order], poses[:, 2]]),
-                side=np.concatenate([initial.side[order], sides]).astype(np.int64),
-                time=np.concatenate([np.zeros(2), lo + plan.single_support]),
-                liftoff=np.concatenate([np.full(2, np.nan), lo]),
-            ),
-            **_timing_of(plan),
-        )
-
-    def _append(
-        self, keep: int, poses: FloatArray, sides: NDArray[np.int64], liftoff: float
-    ) -> StepPlan:
-        """The first ``keep`` footsteps, then ``poses`` lifting off from ``liftoff`` at the
-        nominal timing."""
-        s = self.steps
-        m = len(poses)
-        if m and sides[0] == s.side[keep - 1]:
-            raise InvalidArgumentError(
-                f"the first new footstep must be of the other foot than footstep {keep - 1} "
-                f"(sides alternate), got side {int(sides[0])}"
-            )
-        if m and np.any(sides[1:] == sides[:-1]):
-            raise InvalidArgumentError("footstep sides must alternate")
-        lo = liftoff + np.arange(m) * (self.single_support + self.double_support)
-        return dataclasses.replace(
-            self,
-            steps=Footsteps(
-                position=np.concatenate([s.position[:keep], poses[:, :2]]),
-                yaw=np.concatenate([s.yaw[:keep], poses[:, 2]]),
-                side=np.concatenate([s.side[:keep], sides]).astype(np.int64),
-                time=np.concatenate([s.time[:keep], lo + self.single_support]),
-                liftoff=np.concatenate([s.liftoff[:keep], lo]),
-            ),
-            retargets=tuple(r for r in self.retargets if r.footstep < keep),
-        )
-
-    # ------------------------------------------------------------------ timing
-
-    def footsteps(self) -> Footsteps:
-        """The footholds (:class:`gzmp.footsteps.Footsteps`)."""
-        return self.steps
-
-    @property
-    def n_steps(self) -> int:
-        """Steps (footholds after the two initial feet)."""
-        return len(self.steps) - 2
-
-    @property
-    def duration(self) -> float:
-        """[s] to the end of the standing after the last touchdown."""
-        last = float(self.steps.time[-1]) if len(self.steps) > 2 else 0.0
-        return last + self.double_support + self.end_duration
-
-    def samples(self, dt: float) -> int:
-        """Samples N = round(duration / dt)."""
-        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
-            raise InvalidArgumentError(f"dt must be positive, got {dt!r}")
-        n = round(self.duration / dt)
-        if n > MAX_SAMPLES:
-            raise InvalidArgumentError(
-                f"dt = {dt} s samples the plan {n:.3g} times; at most {MAX_SAMPLES}"
-            )
-        return n
-
-    def sample_times(self, dt: float) -> FloatArray:
-        """``(N,)`` [s] t_k = k dt."""
-        return np.arange(self.samples(dt), dtype=float) * dt
-
-    def phase_at(self, t: float) -> tuple[int, int]:
-        """``(newest, swinging)`` at time ``t``: the newest footstep on the ground and the one in
-        the air (-1 when both feet stand)."""
-        s = self.steps
-        for k in range(2, len(s)):
-            if s.liftoff[k] - _EPS_T <= t < s.time[k] - _EPS_T:
-                return k - 1, k
-        landed = [k for k in range(2, len(s)) if s.time[k] - _EPS_T <= t]
-        return (landed[-1] if landed else 1), -1
-
-    # ------------------------------------------------------------------ the ZMP
-
-    def _zmp_knots(self) -> tuple[FloatArray, FloatArray]:
-        s, ds = self.steps, self.double_support
-        pos = s.position
-        times: list[float] = [0.0]
-        points: list[FloatArray] = [0.5 * (pos[0] + pos[1])]
-
-        def knot(t: float, p: FloatArray) -> None:
-            if t > times[-1] + _EPS_T:
-                times.append(t)
-                points.append(p)
-            else:  # same instant: the later value holds from here on
-                points[-1] = p
-
-        last = len(s) - 1
-        for k in range(2, last + 1):
-            landed = float(s.time[k - 1]) if k > 2 else 0.0
-            lift = float(s.liftoff[k])
-            stop = k == 2 or lift - landed > 2.0 * ds + _EPS_T
-            if stop:
-                mid = 0.5 * (pos[k - 2] + pos[k - 1])
-                if k > 2:
-                    knot(landed + ds, mid)
-                knot(max(lift - min(ds, lift), times[-1]), mid)
-            knot(lift, pos[k - 1])
-            knot(float(s.time[k]), pos[k - 1])
-        if last >= 2:
-            knot(float(s.time[last]) + ds, 0.5 * (pos[last - 1] + pos[last]))
-        return np.array(times), np.array(points)
-
-    def zmp_reference(self, dt: float, start: int = 0) -> FloatArray:
-        """``(N - start, 2)`` [m] ZMP reference at t_k = k dt, k = start..N-1."""
-        t = _times(self, dt, start)
-        kt, kp = self._zmp_knots()
-        return np.column_stack([np.interp(t, kt, kp[:, j]) for j in range(2)])
-
-    def support_polygon(self, t: float) -> FloatArray:
-        """``(V, 2)`` [m] support polygon at time ``t`` (``gzmp._gzmp.support_polygon``)."""
-        from gzmp._gzmp import support_polygon
-
-        newest, swinging = self.phase_at(float(t))
-        feet = [swinging - 1] if swinging >= 0 else [newest, newest - 1]
-        soles = np.array([[*self.steps.position[k], self.steps.yaw[k]] for k in feet])
-        return np.asarray(support_polygon(soles, (self.foot_length, self.foot_width)))
-
-    # ------------------------------------------------------------------ the feet
-
-    def _swing(self, k: int, t: FloatArray, level: int | None = None) -> tuple[FloatArray, ...]:
-        """Footstep ``k``'s swing at times ``t`` (inside it): xy+yaw (N, 3) position, velocity,
-        acceleration and z (N,) position, velocity, acceleration, through its retargets."""
-        s = self.steps
-        chain = [r for r in self.retargets if r.footstep == k]
-        if level is None:
-            level = len(chain)
-        goal_of = [
-            *(np.array([*r.position, r.yaw]) for r in chain),
-            np.array([*s.position[k], s.yaw[k]]),
-        ]
-        touchdown_of = [*(r.touchdown for r in chain), float(s.time[k])]
-        if level == 0:
-            lo, td = float(s.liftoff[k]), touchdown_of[0]
-            span = td - lo
-            tau = np.clip((t - lo) / span, 0.0, 1.0)
-            m, dm, ddm = _min_jerk(tau)
-            h, dh, ddh = _bump(tau)
-            start = np.array([*s.position[k - 2], s.yaw[k - 2]])
-            delta = goal_of[0] - start
-            return (
-                start + delta * m[:, None],
-                delta * (dm / span)[:, None],
-                delta * (ddm / span**2)[:, None],
-                self.swing_height * h,
-                self.swing_height * dh / span,
-                self.swing_height * ddh / span**2,
-            )
-        r = chain[level - 1]
-        new_span = touchdown_of[level] - r.at
-        old_span = touchdown_of[level - 1] - r.at
-        sv = np.clip(t - r.at, 0.0, new_span)
-        c = (old_span - new_span) / new_span**3
-        phi, dphi, ddphi = r.at + sv + c * sv**3, 1.0 + 3.0 * c * sv**2, 6.0 * c * sv
-        before = t < r.at
-        p0, v0, a0, z0, zv0, za0 = self._swing(k, np.where(before, t, phi), level - 1)
-        dphi = np.where(before, 1.0, dphi)
-        ddphi = np.where(before, 0.0, ddphi)
-        m, dm, ddm = _min_jerk(np.where(before, 0.0, sv / new_span))
-        delta = goal_of[level] - goal_of[level - 1]
-        return (
-            p0 + delta * m[:, None],
-            v0 * dphi[:, None] + delta * (dm / new_span)[:, None],
-            a0 * (dphi**2)[:, None] + v0 * ddphi[:, None] + delta * (ddm / new_span**2)[:, None],
-            z0,
-            zv0 * dphi,
-            za0 * dphi**2 + zv0 * ddphi,
-        )
-
-    def swing_trajectories(self, dt: float, start: int = 0) -> FootTrajectories:
-        """Sole-centre trajectories of both feet at t_k = k dt, k = start..N-1 (as
-        :meth:`gzmp.FootstepPlan.swing_trajectories`, retargeted swings included)."""
-        t = _times(self, dt, start)
-        s = self.steps
-        n = len(t)
-        feet: dict[int, FootTrajectory] = {}
-        for code in (LEFT, RIGHT):
-            ks = [k for k in range(len(s)) if s.side[k] == code]
-            pos, vel, acc = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-            yaw, rate, yacc = np.empty(n), np.zeros(n), np.zeros(n)
-            contact = np.ones(n, dtype=bool)
-            cursor, current = 0, ks[0]
-            for k in ks[1:]:  # each swing is one run of samples: [lift-off, touchdown)
-                lo = int(np.searchsorted(t, s.liftoff[k] - _EPS_T))
-                td = int(np.searchsorted(t, s.time[k] - _EPS_T))
-                pos[cursor:lo, :2] = s.position[current]
-                yaw[cursor:lo] = s.yaw[current]
-                if td > lo:
-                    p, v, a, z, zv, za = self._swing(k, t[lo:td])
-                    pos[lo:td, :2], pos[lo:td, 2], yaw[lo:td] = p[:, :2], z, p[:, 2]
-                    vel[lo:td, :2], vel[lo:td, 2], rate[lo:td] = v[:, :2], zv, v[:, 2]
-                    acc[lo:td, :2], acc[lo:td, 2], yacc[lo:td] = a[:, :2], za, a[:, 2]
-                    contact[lo:td] = False
-                cursor, current = max(td, lo), k
-            pos[cursor:, :2] = s.position[current]
-            yaw[cursor:] = s.yaw[current]
-            feet[code] = FootTrajectory(
-                position=pos, velocity=vel, acceleration=acc, yaw=yaw, yaw_rate=rate,
-                yaw_acc=yacc, contact=contact,
-            )  # fmt: skip
-        return FootTrajectories(time=t, left=feet[LEFT], right=feet[RIGHT])
-
-    # ------------------------------------------------------------------ replanning
-
-    def stance_at(self, t: float, min_swing_left: float = 0.0) -> dict[str, Any]:
-        """What a replan at time ``t`` [s] keeps: ``keep`` (footsteps 0..keep-1 stay),
-        ``swinging`` (the footstep in the air that the replan retargets, or -1), ``support``
-        (the footstep the planner steps from), ``next_side`` (+1/-1, the next foot to land on a
-        new foothold) and ``liftoff`` (the lift-off of the first new step, for ``swinging``
-        = -1). A swing with less than ``min_swing_left`` [s] to go lands as planned and the
-        new footholds follow it."""
-        newest, swinging = self.phase_at(t)
-        s = self.steps
-        if swinging >= 0 and float(s.time[swinging]) - t >= max(min_swing_left, 1e-3):
-            return {
-                "keep": swinging, "swinging": swinging, "support": swinging - 1,
-                "next_side": int(s.side[swinging]), "liftoff": float(s.liftoff[swinging]),
-            }  # fmt: skip
-        if swinging >= 0:  # too late to move it
-            return {
-                "keep": swinging + 1, "swinging": -1, "support": swinging,
-                "next_side": int(-s.side[swinging]),
-                "liftoff": float(s.time[swinging]) + self.double_support,
-            }  # fmt: skip
-        nxt = newest + 1
-        if nxt < len(s) and s.liftoff[nxt] > t + _EPS_T:
-            liftoff = float(s.liftoff[nxt])
-            if newest >= 2 and liftoff - float(s.time[newest]) > 2 * self.double_support + _EPS_T:
-                # resting mid-walk: restart no earlier than a start phase from now
-                liftoff = max(liftoff, t + self.start_duration)
-        else:  # at rest at the end: a new start
-            liftoff = max(t + self.start_duration, float(s.time[newest]) + self.double_support)
-        return {
-            "keep": newest + 1, "swinging": -1, "support": newest,
-            "next_side": int(-s.side[newest]), "liftoff": liftoff,
-        }  # fmt: skip
-
-    def replanned(
-        self,
-        t: float,
-        poses: Any,
-        sides: Any = None,
-        *,
-        touchdown: float | None = None,
-        min_swing_left: float = 0.0,
-    ) -> StepPlan:
-        """This plan up to time ``t`` [s], then the footholds ``poses`` ``(M, 3)``
-        ``[x, y, yaw]``, alternating from the next foot to land (:meth:`stance_at`; ``sides``,
-        when given, must say the same).
-
-        Footholds already landed stay. A swing in the air at ``t`` with at least
-        ``min_swing_left`` [s] to go is retargeted to ``poses[0]``, its touchdown moved to
-        ``touchdown`` when given (after ``t``, within 1.5 times what was left of it); otherwise
-        it lands as planned and ``poses`` follow it. New steps take the nominal timing from the
-        next lift-off. Raises :class:`~gzmp.errors.ReplanError` for a time outside the plan,
-        sides that do not alternate from the next foot, or a bad touchdown."""
-        t = float(t)
-        if not (math.isfinite(t) and 0 <= t <= self.duration + _EPS_T):
-            raise ReplanError(f"a replan at t = {t} s lies outside the plan [0, {self.duration}] s")
-        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        if not np.all(np.isfinite(poses)):
-            raise ReplanError("replanned footholds must be finite")
-        at = self.stance_at(t, min_swing_left)
-        s = self.steps
-        k = at["swinging"]
-        expected = (at["next_side"] * (-1) ** np.arange(len(poses))).astype(np.int64)
-        if sides is not None and not np.array_equal(np.asarray(sides).reshape(-1), expected):
-            first = "left" if at["next_side"] > 0 else "right"
-            raise ReplanError(
-                f"the replanned footholds must alternate from the {first} foot (the next to land "
-                f"at t = {t:.3f} s), got sides {np.asarray(sides).tolist()}"
-            )
-        if k < 0:
-            if touchdown is not None:
-                raise ReplanError(f"no swing to move the touchdown of at t = {t:.3f} s")
-            return self._append(at["keep"], poses, expected, at["liftoff"])
-        if len(poses) == 0:
-            raise ReplanError(f"footstep {k} is in the air at t = {t:.3f} s: it needs a foothold")
-        old_td = float(s.time[k])
-        new_td = old_td if touchdown is None else float(touchdown)
-        left = old_td - t
-        if not (t + 1e-3 <= new_td <= t + 1.5 * left + _EPS_T):
-            raise ReplanError(
-                f"the touchdown of footstep {k} can move to ({t:.3f}, {t + 1.5 * left:.3f}] s "
-                f"at t = {t:.3f} s, got {new_td}"
-            )
-        record = Retarget(
-            footstep=k, at=t, position=(float(s.position[k][0]), float(s.position[k][1])),
-            yaw=float(s.yaw[k]), touchdown=old_td,
-        )  # fmt: skip
-        kept = tuple(r for r in self.retargets if r.footstep <= k)
-        moved = self._append(k, poses[:1], expected[:1], float(s.liftoff[k]))
-        moved.steps.time[k] = new_td
-        moved = dataclasses.replace(moved, retargets=(*kept, record))
-        return moved._append(k + 1, poses[1:], expected[1:], new_td + self.double_support)
-
-
 def plan_to_target(
     plan: FootstepPlan,
     target: Sequence[float],
     limits: StepLimits,
     *,
     max_steps: int = 200,
-) -> StepPlan:
-    """A walk from ``plan``'s initial stance to ``target`` ``[x, y, yaw]`` (the stance centre)
-    with ``plan``'s timing, stride (the cruise step), step width and first swing (None plans
-    it) and the robot's ``limits`` (resolved :class:`gzmp.robots.StepLimits`)."""
-    initial = plan.parametric.footsteps()
-    left = next(k for k in (0, 1) if initial.side[k] == LEFT)
-    pose = lambda k: np.array([*initial.position[k], initial.yaw[k]])  # noqa: E731
+) -> Plan:
+    """A walk (:class:`gzmp.Plan`) from ``plan``'s initial stance to ``target`` ``[x, y, yaw]``
+    (the stance centre) with ``plan``'s timing, stride (the cruise step) and step width, the
+    first swing planned, within the robot's ``limits`` (resolved
+    :class:`gzmp.robots.StepLimits`)."""
+    left, right = plan.initial_stance()
     poses, sides = plan_footsteps(
-        pose(left), pose(1 - left), target, limits,
+        left, right, target, limits,
         stride=abs(plan.stride), step_width=plan.step_width,
         sole_size=(plan.foot_length, plan.foot_width), first_swing=None, max_steps=max_steps,
     )  # fmt: skip
-    return StepPlan.from_footholds(plan, poses, sides, initial=initial)
+    first = plan.first_swing if len(sides) == 0 else ("left" if sides[0] == LEFT else "right")
+    return Plan.from_footholds(left, right, poses, first_swing=first, **plan.params())
 
 
 def footholds_from(
-    plan: StepPlan,
+    plan: Plan,
     t: float,
     target: Sequence[float],
     limits: StepLimits,
@@ -854,7 +400,7 @@ def footholds_from(
     max_steps: int = 200,
 ) -> FloatArray:
     """Footholds ``(M, 3)`` to ``target`` from the stance a replan at ``t`` keeps
-    (:meth:`StepPlan.stance_at`), for :meth:`StepPlan.replanned` with the same
+    (:meth:`gzmp.Plan.stance_at`), for :meth:`gzmp.Plan.replanned` with the same
     ``min_swing_left``: the planner from the standing foot, the next side fixed."""
     at = plan.stance_at(t, min_swing_left)
     s = plan.steps

@@ -2,7 +2,7 @@
 stepping for push recovery.
 
 A :class:`Replanner` is the callback the Rust loop (``gzmp._gzmp.walk(replan=...)``) calls at
-every generator sample. It holds the plan in force (a :class:`gzmp.planning.StepPlan`) and,
+every generator sample. It holds the plan in force (a :class:`gzmp.Plan`) and,
 when a replan is due, plans new footholds with :mod:`gzmp.planning` and hands the loop the new
 tail: the ZMP reference from the sample about to be consumed, the sole trajectories from the
 matching simulator step and, when the walk previews the legs' predicted momentum, the
@@ -44,10 +44,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gzmp._gzmp import Plan, min_jerk
 from gzmp.errors import InvalidArgumentError, ReplanError
 from gzmp.footsteps import LEFT
 from gzmp.planning import (
-    StepPlan,
     StepRegion,
     footholds_from,
     from_step,
@@ -124,7 +124,7 @@ class Replanner:
 
     Args:
         robot: the :class:`gzmp.Robot` walked.
-        plan: the plan the walk starts with (a :class:`gzmp.planning.StepPlan`).
+        plan: the plan the walk starts with (a :class:`gzmp.Plan`).
         generator: the walk's :class:`gzmp.Generator` (copied for the momentum prediction).
         sim_dt: [s] the simulator period.
         limits: the robot's resolved :class:`gzmp.robots.StepLimits`.
@@ -143,7 +143,7 @@ class Replanner:
     def __init__(
         self,
         robot: Any,
-        plan: StepPlan,
+        plan: Plan,
         generator: Any,
         sim_dt: float,
         limits: StepLimits,
@@ -193,7 +193,7 @@ class Replanner:
     # ------------------------------------------------------------------ schedule
 
     @staticmethod
-    def _final_centre(plan: StepPlan) -> FloatArray:
+    def _final_centre(plan: Plan) -> FloatArray:
         s = plan.steps
         return np.array([*(0.5 * (s.position[-1] + s.position[-2])), 0.5 * (s.yaw[-1] + s.yaw[-2])])
 
@@ -234,7 +234,7 @@ class Replanner:
 
     def _replan(self, state: dict[str, Any], what: Any, why: str) -> dict[str, Any]:
         t = float(state["time"])
-        if isinstance(what, StepPlan):
+        if isinstance(what, Plan):
             return self._tail(state, what, why, None, None)
         arr = np.asarray(what, dtype=float)
         if arr.shape == (3,):
@@ -254,14 +254,14 @@ class Replanner:
             target = None
         else:
             raise ReplanError(
-                f"{why}: a replan is a target [x, y, yaw], footholds (M, 3) or a StepPlan, got "
+                f"{why}: a replan is a target [x, y, yaw], footholds (M, 3) or a Plan, got "
                 f"an array of shape {arr.shape}"
             )
         new = self.plan.replanned(t, poses, min_swing_left=self.min_swing_left)
         self._check_limits(new, t)
         return self._tail(state, new, reason, target, None)
 
-    def _check_limits(self, plan: StepPlan, t: float) -> None:
+    def _check_limits(self, plan: Plan, t: float) -> None:
         """Every new foothold within the step limits (explicit ones are the caller's)."""
         s = plan.steps
         first = plan.stance_at(t, self.min_swing_left)["keep"]
@@ -361,7 +361,7 @@ class Replanner:
     def _tail(
         self,
         state: dict[str, Any],
-        plan: StepPlan,
+        plan: Plan,
         reason: str,
         target: list[float] | None,
         rebase: FloatArray | None,
@@ -393,7 +393,7 @@ class Replanner:
         return tail
 
     def _predict(
-        self, state: dict[str, Any], plan: StepPlan, zmp_ref: FloatArray, rebase: FloatArray | None
+        self, state: dict[str, Any], plan: Plan, zmp_ref: FloatArray, rebase: FloatArray | None
     ) -> dict[str, Any]:
         """The legs' momentum predicted along the tail, iterated with the generator run on from
         its current state (``gzmp.prediction``)."""
@@ -416,8 +416,7 @@ class Replanner:
         # when its preview changes, and on a heavy robot the legs' momentum predicted for that
         # step made a centimetre-sized step and bump in the known offset, which the general
         # pattern answered with a 25 cm ZMP excursion (Talos).
-        tau = np.clip(np.arange(m) * self.dt / BLEND, 0.0, 1.0)
-        weight = (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2))[:, None]
+        weight = min_jerk(np.arange(m) * self.dt / BLEND)[0][:, None]
         # The stance solver of the prediction starts a sequence from a guess; started at k, a
         # robot with joints beyond the 18 the plan fixes (arms, torso) settles its null space
         # over the first samples, a transient of the predicted momentum. Started LEAD_IN

@@ -119,19 +119,15 @@ def run(
 
 
 def _replanning_plan(plan: Any, schedule: tuple[dict[str, Any], ...], dt: float) -> Any:
-    """``plan`` as a :class:`gzmp.planning.StepPlan`, standing at the end at least until one
-    generator period after the last scheduled replan (so that it can take place)."""
-    import dataclasses
+    """``plan`` (a :class:`gzmp.Plan`) standing at the end at least until one generator period
+    after the last scheduled replan (so that it can take place)."""
     import math
 
-    from gzmp.planning import StepPlan
-
-    steps = plan if isinstance(plan, StepPlan) else StepPlan.from_plan(plan)
     last = max((e["at"] for e in schedule), default=-math.inf)
-    if last > steps.duration - 2 * dt:
-        extra = math.ceil((last - steps.duration) / dt + 2) * dt
-        steps = dataclasses.replace(steps, end_duration=steps.end_duration + extra)
-    return steps
+    if last > plan.duration - 2 * dt:
+        extra = math.ceil((last - plan.duration) / dt + 2) * dt
+        plan = plan.replace(end_duration=plan.end_duration + extra)
+    return plan
 
 
 def run_experiment(
@@ -150,7 +146,7 @@ def run_experiment(
     replans (:class:`gzmp.replanning.Replanner`) at the times of ``[plan] replan``, whenever
     ``replan(state, replanner)`` returns a target ``(x, y, yaw)`` or footholds ``(M, 3)``, and
     with ``[walk] stepping`` to catch pushes; the log then holds ``plan`` (the plan walked, a
-    :class:`gzmp.planning.StepPlan`) and ``replans`` (time, reason, target, footholds)."""
+    :class:`gzmp.Plan`) and ``replans`` (time, reason, target, footholds)."""
     from gzmp.replanning import Replanner, Stepping
 
     cfg = config.experiment()

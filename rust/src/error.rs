@@ -37,6 +37,10 @@ pub enum Error {
     /// The online generator has no reference sample left to consume.
     #[error("{0}")]
     EmptyQueue(String),
+    /// A replan a plan cannot take (a time outside the plan, sides that do not alternate from
+    /// the next foot to land, a touchdown out of reach); the message says which.
+    #[error("{0}")]
+    Replan(String),
 }
 
 /// Shorthand used throughout the crate.

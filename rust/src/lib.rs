@@ -7,6 +7,8 @@
 //! * [`dynamics`]: rigid-body dynamics of floating-base trees (URDF, RNEA, ABA, CRBA,
 //!   centroidal momentum), Pinocchio's conventions.
 //! * [`robot`]: the robot as data — a model plus its soles, base, posture and locked joints.
+//! * [`plan`]: a walk as footholds and times, and the curves it implies (ZMP reference, sole
+//!   trajectories, support polygons, replans), computed once.
 //! * [`control`]: whole-body stance kinematics, the momentum predicted along a plan, the pattern
 //!   controller.
 //! * [`sim`]: the rapier-based simulator.
@@ -18,6 +20,7 @@ pub mod dynamics;
 pub mod error;
 pub mod lqr;
 pub mod pattern;
+pub mod plan;
 pub mod robot;
 pub mod sim;
 pub mod walk;

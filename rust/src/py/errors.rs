@@ -33,6 +33,7 @@ pub fn to_py(py: Python<'_>, err: Error) -> PyErr {
         Error::InvalidModel(_) => raise(py, "InvalidModelError", message, true),
         Error::Internal(_) => raise(py, "InternalError", message, false),
         Error::SimulationDiverged(_) => raise(py, "SimulationDivergedError", message, false),
+        Error::Replan(_) => raise(py, "ReplanError", message, true),
     }
 }
 

@@ -5,6 +5,7 @@ mod arrays;
 mod errors;
 mod generator;
 mod model;
+mod plan;
 mod prediction;
 mod robot;
 mod simulator;
@@ -26,6 +27,8 @@ fn _gzmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::PyRobot>()?;
     m.add_function(wrap_pyfunction!(robot::py_resolve_path, m)?)?;
     m.add_class::<simulator::PySimulator>()?;
+    m.add_class::<plan::PyPlan>()?;
+    m.add_function(wrap_pyfunction!(plan::py_min_jerk, m)?)?;
     m.add_function(wrap_pyfunction!(prediction::py_predict_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_walk, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_controller_defaults, m)?)?;

@@ -1,84 +1,9 @@
 //! What the closed loop follows: the ZMP reference and the known momentum at the generator's
 //! period, the two sole trajectories at the simulator's period.
 
-use crate::control::FootTarget;
-use crate::dynamics::kinematics::yaw_rotation;
-use crate::dynamics::spatial::{Motion, Se3, V3};
 use crate::error::Result;
 use crate::invalid;
-
-/// A sole trajectory sampled at the simulator's period (N_s samples).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct FootPlan {
-    /// Sole-centre position, (N_s, 3) [m].
-    pub position: Vec<[f64; 3]>,
-    /// Its velocity [m/s].
-    pub velocity: Vec<[f64; 3]>,
-    /// Its acceleration [m/s²].
-    pub acceleration: Vec<[f64; 3]>,
-    /// Heading (rotation about z) [rad].
-    pub yaw: Vec<f64>,
-    /// Heading rate [rad/s].
-    pub yaw_rate: Vec<f64>,
-    /// Heading acceleration [rad/s²].
-    pub yaw_acc: Vec<f64>,
-    /// True while the foot stands.
-    pub contact: Vec<bool>,
-}
-
-impl FootPlan {
-    /// Checks lengths (`n` samples) and finiteness; `name` labels the messages.
-    pub fn check(&self, name: &str, n: usize) -> Result<()> {
-        let lens = [
-            self.position.len(),
-            self.velocity.len(),
-            self.acceleration.len(),
-            self.yaw.len(),
-            self.yaw_rate.len(),
-            self.yaw_acc.len(),
-            self.contact.len(),
-        ];
-        if lens.iter().any(|&l| l != n) {
-            return Err(invalid!(
-                "every array of the {name} foot plan must have {n} samples (one per simulator \
-                 step), got lengths {lens:?}"
-            ));
-        }
-        let finite = self
-            .position
-            .iter()
-            .chain(&self.velocity)
-            .chain(&self.acceleration)
-            .flatten()
-            .chain(&self.yaw)
-            .chain(&self.yaw_rate)
-            .chain(&self.yaw_acc)
-            .all(|x| x.is_finite());
-        if !finite {
-            return Err(invalid!("the {name} foot plan contains NaN or Inf"));
-        }
-        Ok(())
-    }
-
-    /// The controller's target at sample `k`.
-    pub fn target(&self, k: usize) -> FootTarget {
-        FootTarget {
-            placement: Se3 {
-                rot: yaw_rotation(self.yaw[k]),
-                trans: V3::from(self.position[k]),
-            },
-            velocity: Motion::new(
-                V3::from(self.velocity[k]),
-                V3::new(0.0, 0.0, self.yaw_rate[k]),
-            ),
-            acceleration: Motion::new(
-                V3::from(self.acceleration[k]),
-                V3::new(0.0, 0.0, self.yaw_acc[k]),
-            ),
-            contact: self.contact[k],
-        }
-    }
-}
+pub use crate::plan::FootPlan;
 
 /// What the loop follows.
 #[derive(Debug, Clone, PartialEq, Default)]
