@@ -1,6 +1,6 @@
 """Footsteps to a target (gzmp.planning): the step limits hold for random targets, the walk
 ends with the feet together at the target, lateral steps and turning on the spot, clear errors;
-StepPlan reproduces FootstepPlan and a replan keeps the past and the swing continuous."""
+a replan of the walk (gzmp.Plan.replanned) keeps the past and the swing continuous."""
 
 from __future__ import annotations
 
@@ -12,11 +12,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import count_input, count_refused
-from gzmp import config, robots
+from gzmp import Plan, config, robots
 from gzmp.errors import InvalidArgumentError, ReplanError, UnreachableTargetError
 from gzmp.footsteps import FootstepPlan
 from gzmp.planning import (
-    StepPlan,
     StepRegion,
     footholds_from,
     plan_to_target,
@@ -29,7 +28,7 @@ PAPER = FootstepPlan()
 BIPED12 = robots.packaged("biped12")[0].step_limits.resolved(robots.biped12())
 
 
-def _check_walk(plan: StepPlan, target, limits: StepLimits) -> None:
+def _check_walk(plan: Plan, target, limits: StepLimits) -> None:
     """Every step inside the region, soles apart, sides alternating, feet together at the end."""
     s = plan.steps
     region = StepRegion.of(limits).for_walk(plan.stride)
@@ -48,23 +47,6 @@ def _check_walk(plan: StepPlan, target, limits: StepLimits) -> None:
     assert np.hypot(*(s.position[-1] - s.position[-2])) == pytest.approx(
         min(max(plan.step_width, region.inward), region.outward), abs=1e-6
     )
-
-
-def test_step_plan_reproduces_the_parametric_walk():
-    for plan in (PAPER, FootstepPlan(n_steps=4, turn=0.3, first_swing="left", stride=0.1)):
-        steps = StepPlan.from_plan(plan)
-        assert steps.duration == pytest.approx(plan.duration)
-        for dt in (0.005, 0.001):
-            np.testing.assert_allclose(steps.zmp_reference(dt), plan.zmp_reference(dt), atol=1e-12)
-            a, b = plan.swing_trajectories(dt), steps.swing_trajectories(dt)
-            for side in ("left", "right"):
-                for name in ("position", "velocity", "acceleration", "yaw", "yaw_rate", "yaw_acc"):
-                    np.testing.assert_allclose(
-                        getattr(b.foot(side), name), getattr(a.foot(side), name), atol=1e-9
-                    )
-                np.testing.assert_array_equal(b.foot(side).contact, a.foot(side).contact)
-        for t in (0.0, 1.3, 1.9, 4.5, plan.duration):
-            np.testing.assert_allclose(steps.support_polygon(t), plan.support_polygon(t))
 
 
 def test_the_walk_to_the_issue_target_respects_biped12s_limits():
@@ -176,7 +158,7 @@ def test_a_target_in_the_configuration():
 
 
 def test_a_replan_mid_swing_keeps_the_past_and_the_swing_continuous():
-    plan = StepPlan.from_plan(PAPER)
+    plan = PAPER.plan()
     t = 2.4  # the left foot in the air (2.0 - 2.85 s)
     poses = footholds_from(plan, t, (0.6, 0.3, 0.4), BIPED12)
     new = plan.replanned(t, poses)
@@ -211,7 +193,7 @@ def test_a_replan_mid_swing_keeps_the_past_and_the_swing_continuous():
 
 
 def test_replans_into_the_past_or_of_bad_shape_are_clear_errors():
-    plan = StepPlan.from_plan(PAPER)
+    plan = PAPER.plan()
     with pytest.raises(ReplanError, match="outside the plan"):
         plan.replanned(-0.1, np.zeros((0, 3)))
     with pytest.raises(ReplanError, match="alternate"):

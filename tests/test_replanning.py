@@ -14,7 +14,6 @@ from gzmp import walking
 from gzmp._gzmp import Simulator, walk
 from gzmp.errors import InvalidArgumentError, ReplanError
 from gzmp.footsteps import FootstepPlan
-from gzmp.planning import StepPlan
 from gzmp.replanning import Replanner
 from gzmp.robots import biped12
 
@@ -104,7 +103,7 @@ def _raw_walk(replan):
 
 
 def test_a_replan_into_the_past_malformed_or_failing_is_a_clear_error():
-    plan = StepPlan.from_plan(FootstepPlan(n_steps=1))
+    plan = FootstepPlan(n_steps=1).plan()
     ref = plan.zmp_reference(0.005)
     feet = plan.swing_trajectories(0.001)
 
@@ -134,7 +133,7 @@ def test_a_replan_into_the_past_malformed_or_failing_is_a_clear_error():
 
 
 def test_a_raw_replan_takes_effect_from_the_next_sample():
-    plan = StepPlan.from_plan(FootstepPlan(n_steps=1))
+    plan = FootstepPlan(n_steps=1).plan()
     seen = []
 
     def late(state):
@@ -159,7 +158,7 @@ def test_a_raw_replan_takes_effect_from_the_next_sample():
 
 
 def test_the_python_schedule_refuses_the_past():
-    plan = StepPlan.from_plan(FootstepPlan(n_steps=1))
+    plan = FootstepPlan(n_steps=1).plan()
     gen = walking.experiment("table_cart").generator.build()
     cfg = walking.experiment("table_cart")
     r = Replanner(cfg.built_robot(), plan, gen, 0.001, cfg.step_limits())

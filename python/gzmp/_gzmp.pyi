@@ -2,10 +2,12 @@
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, Final, Literal, TypedDict, final
+from typing import Any, ClassVar, Final, Literal, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from gzmp.footsteps import Footsteps, FootTrajectories, Retarget
 
 __all__ = [
     "MAX_PREVIEW_STEPS",
@@ -13,12 +15,14 @@ __all__ = [
     "Generator",
     "Model",
     "PatternSample",
+    "Plan",
     "Robot",
     "Simulator",
     "Trajectory",
     "__version__",
     "_panic_for_tests",
     "controller_defaults",
+    "min_jerk",
     "predict_momentum",
     "resolve_path",
     "support_polygon",
@@ -699,6 +703,208 @@ class Robot:
     @property
     def leg_length(self) -> float:
         """Height of the hip above the sole with straight legs [m]."""
+
+@final
+class Plan:
+    """A walk as footholds and times — the one plan type of gzmp — and everything computed from
+    them, once, in Rust (``rust/src/plan``): the ZMP reference, both soles' trajectories,
+    swings retargeted in the air, the support polygons, replans.
+
+    Footsteps k = 0..K-1 (``footsteps()``, a :class:`gzmp.footsteps.Footsteps`): k = 0 and 1
+    are the initial feet (k = 0 the first to lift; touchdown 0, lift-off NaN), every later one
+    a step that swings the foot of footstep k − 2 while k − 1 supports; sides alternate, +1
+    left / −1 right. World frame x forward, y left, z up; SI units; yaw unwrapped.
+
+    ZMP reference (Kajita's, piecewise linear): at the stance centre at the start; over the last
+    ``double_support`` seconds before the first lift-off it moves to the first support foot; in
+    single support it sits at the support foot; a double support of the nominal length moves it
+    linearly from the old to the new support foot; a longer one is a stop (to the feet's
+    midpoint within ``double_support``, rest, and back in the last ``double_support``
+    seconds); after the last touchdown it moves to the final feet's midpoint and rests for
+    ``end_duration``. Swings: x, y and yaw along the minimum-jerk quintic, z along
+    ``swing_height · 64 τ³ (1 − τ)³``; a swing retargeted at t_r follows the old one re-timed by
+    φ(t) = t_r + s + c s³ (s = t − t_r) plus a minimum-jerk correction to the new foothold
+    (position, velocity and acceleration continuous at t_r, zero at touchdown).
+
+    Samples are t_k = k · dt, k = 0..N-1, N = round(duration / dt); a swing runs over
+    [lift-off − 1 ns, touchdown − 1 ns). Built by :meth:`gzmp.FootstepPlan.plan` (the
+    parametric walk), :func:`gzmp.planning.plan_to_target`, :meth:`from_footholds`, or from
+    arrays (``Footsteps``' fields) with the timing and geometry as keywords. Immutable
+    (:meth:`replanned` and :meth:`replace` return new plans); picklable; :meth:`to_dict` /
+    :meth:`from_dict` for JSON. Bad input raises :class:`gzmp.errors.InvalidArgumentError`
+    naming the argument; a replan that cannot be taken :class:`gzmp.errors.ReplanError`.
+    """
+
+    MAX_SAMPLES: ClassVar[int]
+    """Most samples a plan is cut into (400 MB per (N, 2) float64 array)."""
+
+    def __new__(
+        cls,
+        position: ArrayLike,
+        yaw: ArrayLike,
+        side: ArrayLike,
+        time: ArrayLike,
+        liftoff: ArrayLike,
+        *,
+        retargets: Sequence[Retarget | Mapping[str, Any]] | None = None,
+        single_support: float,
+        double_support: float,
+        start_duration: float,
+        end_duration: float,
+        swing_height: float,
+        foot_length: float,
+        foot_width: float,
+        step_width: float,
+        stride: float,
+    ) -> Plan:
+        """Footholds ``position`` (K, 2) [m], ``yaw`` (K,) [rad], ``side`` (K,) ±1, touchdown
+        ``time`` (K,) [s] and ``liftoff`` (K,) [s] (NaN for the two initial feet), the swings
+        ``retargets`` changed in the air (in time order), and the timing and geometry:
+        ``single_support`` [s] (nominal swing, of steps a replan adds), ``double_support`` [s]
+        (the ZMP's transfer time), ``start_duration`` [s] (standing before a walk restarts),
+        ``end_duration`` [s], ``swing_height`` [m], ``foot_length`` and ``foot_width`` [m] (the
+        sole box), ``step_width`` [m] and ``stride`` [m] (≥ 0; the nominal stance width and
+        cruise step of footstep planners). Checked: finite, sides alternating, each step lifting
+        off after the previous touchdown and landing after it lifts off."""
+    @staticmethod
+    def from_footholds(
+        left: ArrayLike,
+        right: ArrayLike,
+        footholds: ArrayLike,
+        *,
+        first_swing: Literal["left", "right"],
+        first_liftoff: float | None = None,
+        single_support: float,
+        double_support: float,
+        start_duration: float,
+        end_duration: float,
+        swing_height: float,
+        foot_length: float,
+        foot_width: float,
+        step_width: float,
+        stride: float,
+    ) -> Plan:
+        """A walk from the initial feet ``left``, ``right`` ``[x, y, yaw]`` through
+        ``footholds`` (M, 3) ``[x, y, yaw]`` — the first of the foot ``first_swing``, sides
+        alternating — at the nominal timing: step i lifts off at ``first_liftoff + i ·
+        (single_support + double_support)`` (default ``start_duration``) and lands
+        ``single_support`` later."""
+    def replace(
+        self,
+        *,
+        single_support: float = ...,
+        double_support: float = ...,
+        start_duration: float = ...,
+        end_duration: float = ...,
+        swing_height: float = ...,
+        foot_length: float = ...,
+        foot_width: float = ...,
+        step_width: float = ...,
+        stride: float = ...,
+    ) -> Plan:
+        """This plan with the timing or geometry given changed (the footholds and their times
+        kept)."""
+    @property
+    def single_support(self) -> float:
+        """[s] nominal swing time (of the steps a replan adds)."""
+    @property
+    def double_support(self) -> float:
+        """[s] the ZMP's transfer time; a longer double support is a stop."""
+    @property
+    def start_duration(self) -> float:
+        """[s] standing before a walk (re)starts from rest."""
+    @property
+    def end_duration(self) -> float:
+        """[s] standing after the last touchdown's double support."""
+    @property
+    def swing_height(self) -> float:
+        """[m] swing apex."""
+    @property
+    def foot_length(self) -> float:
+        """[m] sole box length."""
+    @property
+    def foot_width(self) -> float:
+        """[m] sole box width."""
+    @property
+    def step_width(self) -> float:
+        """[m] nominal stance width (of footstep planners)."""
+    @property
+    def stride(self) -> float:
+        """[m] cruise step length (of footstep planners), ≥ 0."""
+    @property
+    def n_steps(self) -> int:
+        """Steps: footsteps after the two initial feet."""
+    @property
+    def duration(self) -> float:
+        """[s] last touchdown + ``double_support`` + ``end_duration``."""
+    @property
+    def steps(self) -> Footsteps:
+        """The footholds (as :meth:`footsteps`)."""
+    @property
+    def retargets(self) -> tuple[Retarget, ...]:
+        """The swings changed in the air, in time order."""
+    def footsteps(self) -> Footsteps:
+        """The footholds, initial feet first (fresh arrays)."""
+    def samples(self, dt: float) -> int:
+        """N = round(duration / dt) at period ``dt`` [s] (positive, at most the shortest
+        nominal phase; N at most :attr:`MAX_SAMPLES`)."""
+    def sample_times(self, dt: float) -> _F64:
+        """(N,) [s] t_k = k · dt."""
+    def zmp_reference(self, dt: float, start: int = 0) -> _F64:
+        """(N − start, 2) [m] ZMP reference at t_k = k · dt, k = ``start``..N-1."""
+    def swing_trajectories(self, dt: float, start: int = 0) -> FootTrajectories:
+        """Both soles' position (·, 3) [m], velocity, acceleration, yaw [rad], yaw rate, yaw
+        acceleration and contact at t_k = k · dt, k = ``start``..N-1 (z = 0 on the ground)."""
+    def phases(self, dt: float) -> NDArray[np.str_]:
+        """(N,) ``"left"`` / ``"right"`` (the foot standing alone) or ``"double"`` per sample."""
+    def phase_at(self, t: float) -> tuple[int, int]:
+        """``(newest, swinging)`` at ``t`` [s]: the newest footstep landed and the one in the air
+        (-1 when both feet stand)."""
+    def stance_at(self, t: float, min_swing_left: float = 0.0) -> dict[str, Any]:
+        """What a replan at ``t`` [s] keeps: ``keep`` (footsteps 0..keep-1 stay), ``swinging``
+        (the footstep in the air it retargets, or -1), ``support`` (the footstep a planner steps
+        from), ``next_side`` (±1, the next foot to land on a new foothold) and ``liftoff`` [s]
+        (of the first new step). A swing with less than ``min_swing_left`` [s] (and 1 ms) to go
+        lands as planned and the new footholds follow it."""
+    def support_polygon(self, t: float) -> _F64:
+        """(V, 2) [m] counter-clockwise support polygon at ``t`` [s]: the support sole's box in
+        single support, the hull of both in double support; the initial stance before 0, the
+        final one after the end."""
+    def support_polygons(self, t: ArrayLike) -> tuple[_F64, NDArray[np.int64]]:
+        """The polygons at many times ``t`` (N,) [s] at once: a table (P, 8, 2) [m] of the
+        distinct ones (NaN-padded, in order of appearance) and (N,) indices into it."""
+    def replanned(
+        self,
+        t: float,
+        poses: ArrayLike,
+        sides: ArrayLike | None = None,
+        *,
+        touchdown: float | None = None,
+        min_swing_left: float = 0.0,
+    ) -> Plan:
+        """This plan up to ``t`` [s], then the footholds ``poses`` (M, 3) ``[x, y, yaw]``,
+        alternating from the next foot to land (:meth:`stance_at`; ``sides``, when given, must
+        say the same). A swing in the air with at least ``min_swing_left`` [s] to go is
+        retargeted to ``poses[0]``, its touchdown moved to ``touchdown`` when given (after
+        ``t``, within 1.5 times what was left of it); otherwise it lands as planned and
+        ``poses`` follow. New steps take the nominal timing from the next lift-off.
+        :class:`~gzmp.errors.ReplanError` for a time outside the plan, non-finite poses, sides
+        that do not alternate, a bad touchdown or a swing left without a foothold."""
+    def to_dict(self) -> dict[str, Any]:
+        """The plan as JSON-ready data: ``footsteps`` (lists ``position``, ``yaw``, ``side``,
+        ``time``, ``liftoff`` with None for the initial feet), ``retargets`` (dicts) and the
+        timing and geometry; :meth:`from_dict` inverts it exactly."""
+    @staticmethod
+    def from_dict(data: Mapping[str, Any]) -> Plan:
+        """The plan of :meth:`to_dict`'s data (unknown keys refused)."""
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...
+    def __copy__(self) -> Plan: ...
+    def __deepcopy__(self, memo: Any, /) -> Plan: ...
+    def __eq__(self, value: object, /) -> bool: ...
+
+def min_jerk(tau: ArrayLike) -> tuple[_F64, _F64, _F64]:
+    """The minimum-jerk quintic s(τ) = τ³ (10 − 15 τ + 6 τ²) at ``tau`` (clamped to [0, 1]):
+    ``(s, ds/dτ, d²s/dτ²)``, each of ``tau``'s shape — the one gzmp's plans use."""
 
 def predict_momentum(
     robot: Robot,

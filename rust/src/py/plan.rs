@@ -114,7 +114,7 @@ fn side_of(py: Python<'_>, name: &str, value: &str) -> PyResult<Side> {
         "right" => Ok(Side::Right),
         _ => Err(invalid(
             py,
-            format!("{name} must be 'left' or 'right', got {value:?}"),
+            format!("{name} must be 'left' or 'right', got '{value}'"),
         )),
     }
 }
@@ -160,7 +160,7 @@ fn params_from(
                 return Err(invalid(
                     py,
                     format!(
-                        "unknown plan parameter {key:?}; the parameters are {}",
+                        "unknown plan parameter '{key}'; the parameters are {}",
                         PARAMS.join(", ")
                     ),
                 ));
@@ -692,7 +692,7 @@ impl PyPlan {
                 return Err(invalid(
                     py,
                     format!(
-                        "unknown key {key:?} in a plan's data; the keys are footsteps, \
+                        "unknown key '{key}' in a plan's data; the keys are footsteps, \
                          retargets, {}",
                         PARAMS.join(", ")
                     ),
