@@ -8,7 +8,7 @@ Workload (biped12, its step limits, the paper's timing, dt = 5 ms, general model
   footholds and their times.
 * replan: at t = 2.4 s (the second step's swing in the air) to a new target (0.6 m, 0.3 m,
   0.4 rad): the footholds from the stance kept (``footholds_from``), the new plan
-  (``StepPlan.replanned``: the swing retargeted), its ZMP reference from the next generator
+  (``gzmp.Plan.replanned``: the swing retargeted), its ZMP reference from the next generator
   sample on, and ``Generator.replace`` + ``truncate`` of the online queue — what the issue
   times. Also reported: the same plus the sole trajectories of the tail at 1 ms (what the
   closed loop also needs; the momentum prediction of a tail is timed apart, it is optional).

@@ -77,6 +77,28 @@ impl FootPlan {
         }
     }
 
+    /// Removes every sample (keeping the allocations).
+    pub fn clear(&mut self) {
+        self.position.clear();
+        self.velocity.clear();
+        self.acceleration.clear();
+        self.yaw.clear();
+        self.yaw_rate.clear();
+        self.yaw_acc.clear();
+        self.contact.clear();
+    }
+
+    /// Room for `n` more samples.
+    pub fn reserve(&mut self, n: usize) {
+        self.position.reserve(n);
+        self.velocity.reserve(n);
+        self.acceleration.reserve(n);
+        self.yaw.reserve(n);
+        self.yaw_rate.reserve(n);
+        self.yaw_acc.reserve(n);
+        self.contact.reserve(n);
+    }
+
     /// Samples.
     pub fn len(&self) -> usize {
         self.position.len()

@@ -476,23 +476,38 @@ impl Plan {
     /// The ZMP reference `(N − start, 2)` [m] at t_k = k · dt, k = `start`..N: what the
     /// generator previews.
     pub fn zmp_reference(&self, dt: f64, start: usize) -> Result<Vec<[f64; 2]>> {
-        Ok(self
-            .range(dt, start)?
-            .map(|k| self.zmp_at(k as f64 * dt))
-            .collect())
+        let mut out = Vec::new();
+        self.zmp_reference_into(dt, start, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Plan::zmp_reference`] into `out` (cleared first; its allocation reused).
+    pub fn zmp_reference_into(&self, dt: f64, start: usize, out: &mut Vec<[f64; 2]>) -> Result<()> {
+        let range = self.range(dt, start)?;
+        out.clear();
+        out.extend(range.map(|k| self.zmp_at(k as f64 * dt)));
+        Ok(())
     }
 
     /// Both soles (left, right) sampled at t_k = k · dt, k = `start`..N: what the controller
     /// follows.
     pub fn feet(&self, dt: f64, start: usize) -> Result<[FootPlan; 2]> {
+        let mut out = <[FootPlan; 2]>::default();
+        self.feet_into(dt, start, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Plan::feet`] into `out` (cleared first; its allocations reused).
+    pub fn feet_into(&self, dt: f64, start: usize, out: &mut [FootPlan; 2]) -> Result<()> {
         let range = self.range(dt, start)?;
-        Ok([Side::Left, Side::Right].map(|side| {
-            let mut plan = FootPlan::with_capacity(range.len());
+        for (foot, side) in out.iter_mut().zip([Side::Left, Side::Right]) {
+            foot.clear();
+            foot.reserve(range.len());
             for k in range.clone() {
-                plan.push(&self.foot_at(side, k as f64 * dt));
+                foot.push(&self.foot_at(side, k as f64 * dt));
             }
-            plan
-        }))
+        }
+        Ok(())
     }
 }
 

@@ -288,21 +288,22 @@ impl PyPlan {
         self.plan.params()
     }
 
+    /// A `gzmp.footsteps.FootTrajectory` owning the samples of `foot` (moved, not copied).
     fn foot_trajectory<'py>(
         py: Python<'py>,
         module: &Bound<'py, PyModule>,
-        foot: &FootPlan,
+        foot: FootPlan,
     ) -> PyResult<Bound<'py, PyAny>> {
         let n = foot.len();
-        let rows = |r: &[[f64; 3]]| array(py, r.as_flattened(), &[n, 3]);
+        let rows = |r: Vec<[f64; 3]>| PyArray1::from_vec(py, r.into_flattened()).reshape([n, 3]);
         let kwargs = PyDict::new(py);
-        kwargs.set_item("position", rows(&foot.position)?)?;
-        kwargs.set_item("velocity", rows(&foot.velocity)?)?;
-        kwargs.set_item("acceleration", rows(&foot.acceleration)?)?;
-        kwargs.set_item("yaw", PyArray1::from_slice(py, &foot.yaw))?;
-        kwargs.set_item("yaw_rate", PyArray1::from_slice(py, &foot.yaw_rate))?;
-        kwargs.set_item("yaw_acc", PyArray1::from_slice(py, &foot.yaw_acc))?;
-        kwargs.set_item("contact", PyArray1::from_slice(py, &foot.contact))?;
+        kwargs.set_item("position", rows(foot.position)?)?;
+        kwargs.set_item("velocity", rows(foot.velocity)?)?;
+        kwargs.set_item("acceleration", rows(foot.acceleration)?)?;
+        kwargs.set_item("yaw", PyArray1::from_vec(py, foot.yaw))?;
+        kwargs.set_item("yaw_rate", PyArray1::from_vec(py, foot.yaw_rate))?;
+        kwargs.set_item("yaw_acc", PyArray1::from_vec(py, foot.yaw_acc))?;
+        kwargs.set_item("contact", PyArray1::from_vec(py, foot.contact))?;
         module.getattr("FootTrajectory")?.call((), Some(&kwargs))
     }
 }
@@ -523,7 +524,10 @@ impl PyPlan {
     ) -> PyResult<Bound<'py, PyAny>> {
         let start = start_index(py, start)?;
         let rows = guarded_detached(py, || self.plan.zmp_reference(dt, start))?;
-        array(py, rows.as_flattened(), &[rows.len(), 2])
+        let n = rows.len();
+        Ok(PyArray1::from_vec(py, rows.into_flattened())
+            .reshape([n, 2])?
+            .into_any())
     }
 
     #[pyo3(signature = (dt, start = 0))]
@@ -539,8 +543,8 @@ impl PyPlan {
         let module = footsteps_module(py)?;
         let kwargs = PyDict::new(py);
         kwargs.set_item("time", PyArray1::from_vec(py, time))?;
-        kwargs.set_item("left", Self::foot_trajectory(py, &module, &left)?)?;
-        kwargs.set_item("right", Self::foot_trajectory(py, &module, &right)?)?;
+        kwargs.set_item("left", Self::foot_trajectory(py, &module, left)?)?;
+        kwargs.set_item("right", Self::foot_trajectory(py, &module, right)?)?;
         module.getattr("FootTrajectories")?.call((), Some(&kwargs))
     }
 
