@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import count_input, count_refused
@@ -75,6 +75,9 @@ def test_lateral_steps_and_turning_on_the_spot():
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@example(
+    x=0.0, y=0.125, yaw=0.0001971335397162065, forward=0.25, outward=0.125, turn=0.125, box=False
+)
 @given(
     x=st.floats(-1.0, 2.0),
     y=st.floats(-1.0, 1.0),

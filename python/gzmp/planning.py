@@ -343,6 +343,9 @@ def plan_footsteps(
         if (
             math.hypot(landing[0] - target_foot[0], landing[1] - target_foot[1]) < _TOL
             and abs(landing[2] - target_foot[2]) < _TOL
+            # a target on the region's edge may lie a hair outside it: the foot then stays
+            # where the region let it land, within _TOL of the target
+            and region.violation(*to_step(support, side, target_foot)) is None
         ):
             landing = target_foot
         poses.append(landing)
