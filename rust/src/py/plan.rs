@@ -262,9 +262,18 @@ fn footsteps_module(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
     py.import("gzmp.footsteps")
 }
 
-/// A walk as footholds and times, and everything computed from them once, in Rust: the ZMP
-/// reference, both soles' trajectories (swings retargeted mid-air included), the support
-/// polygons and replans. Immutable; see ``_gzmp.pyi`` for the full documentation.
+/// A walk as footholds and times — the one plan type of gzmp — and everything computed from
+/// them, once, in Rust: the ZMP reference (Kajita's piecewise-linear one, stops included),
+/// both soles' trajectories (minimum-jerk x, y, yaw and a 64 τ³(1 − τ)³ height bump; swings
+/// retargeted in the air re-timed and corrected, continuous up to the acceleration), the
+/// support polygons and replans.
+///
+/// Footsteps k = 0..K-1: the two initial feet (k = 0 lifts first; touchdown 0, lift-off NaN),
+/// then one per step, sides alternating (+1 left, -1 right). Build it with
+/// `gzmp.FootstepPlan(...).plan()`, `gzmp.planning.plan_to_target`, `Plan.from_footholds` or
+/// `Plan(position, yaw, side, time, liftoff, *, single_support, double_support, start_duration,
+/// end_duration, swing_height, foot_length, foot_width, step_width, stride, retargets=())`.
+/// Immutable (`replanned` and `replace` return new plans); picklable; `to_dict`/`from_dict`.
 #[pyclass(module = "gzmp._gzmp", name = "Plan", frozen, eq)]
 #[derive(PartialEq)]
 pub struct PyPlan {
@@ -410,46 +419,57 @@ impl PyPlan {
 
     // ------------------------------------------------------------------ timing and geometry
 
+    /// [s] nominal swing time (of the steps a replan adds).
     #[getter]
     fn single_support(&self) -> f64 {
         self.params().single_support
     }
+    /// [s] the ZMP's transfer time; a longer double support is a stop.
     #[getter]
     fn double_support(&self) -> f64 {
         self.params().double_support
     }
+    /// [s] standing before a walk (re)starts from rest.
     #[getter]
     fn start_duration(&self) -> f64 {
         self.params().start_duration
     }
+    /// [s] standing after the last touchdown's double support.
     #[getter]
     fn end_duration(&self) -> f64 {
         self.params().end_duration
     }
+    /// [m] swing apex.
     #[getter]
     fn swing_height(&self) -> f64 {
         self.params().swing_height
     }
+    /// [m] sole box length.
     #[getter]
     fn foot_length(&self) -> f64 {
         self.params().foot_length
     }
+    /// [m] sole box width.
     #[getter]
     fn foot_width(&self) -> f64 {
         self.params().foot_width
     }
+    /// [m] nominal stance width (of footstep planners).
     #[getter]
     fn step_width(&self) -> f64 {
         self.params().step_width
     }
+    /// [m] cruise step length (of footstep planners), >= 0.
     #[getter]
     fn stride(&self) -> f64 {
         self.params().stride
     }
+    /// Steps: footsteps after the two initial feet.
     #[getter]
     fn n_steps(&self) -> usize {
         self.plan.n_steps()
     }
+    /// [s] last touchdown + double_support + end_duration.
     #[getter]
     fn duration(&self) -> f64 {
         self.plan.duration()
@@ -505,16 +525,19 @@ impl PyPlan {
 
     // ------------------------------------------------------------------ sampling
 
+    /// N = round(duration / dt) at period `dt` [s] (at most the shortest nominal phase).
     fn samples(&self, py: Python<'_>, dt: f64) -> PyResult<usize> {
         guarded(py, || self.plan.samples(dt))
     }
 
+    /// (N,) [s] t_k = k dt.
     fn sample_times<'py>(&self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = guarded(py, || self.plan.samples(dt))?;
         let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
         Ok(PyArray1::from_vec(py, t))
     }
 
+    /// (N - start, 2) [m] ZMP reference at t_k = k dt, k = start..N-1.
     #[pyo3(signature = (dt, start = 0))]
     fn zmp_reference<'py>(
         &self,
@@ -530,6 +553,7 @@ impl PyPlan {
             .into_any())
     }
 
+    /// Both soles at t_k = k dt, k = start..N-1 (`gzmp.footsteps.FootTrajectories`).
     #[pyo3(signature = (dt, start = 0))]
     fn swing_trajectories<'py>(
         &self,
@@ -548,6 +572,7 @@ impl PyPlan {
         module.getattr("FootTrajectories")?.call((), Some(&kwargs))
     }
 
+    /// (N,) "left" / "right" (the foot standing alone) or "double" per sample.
     fn phases<'py>(&self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyAny>> {
         let phases = guarded(py, || self.plan.phases(dt, 0))?;
         let codes: Vec<i64> = phases
@@ -563,11 +588,13 @@ impl PyPlan {
         labels.get_item(PyArray1::from_vec(py, codes))
     }
 
+    /// (newest, swinging) at `t` [s]: the newest footstep landed, the one in the air (-1: none).
     fn phase_at(&self, py: Python<'_>, t: f64) -> PyResult<(usize, i64)> {
         let phase = self.plan.phase_at(real(py, "t", t)?);
         Ok((phase.newest, phase.swinging.map_or(-1, |k| k as i64)))
     }
 
+    /// What a replan at `t` [s] keeps: keep, swinging, support, next_side, liftoff.
     #[pyo3(signature = (t, min_swing_left = 0.0))]
     fn stance_at<'py>(
         &self,
@@ -592,12 +619,14 @@ impl PyPlan {
         Ok(d)
     }
 
+    /// (V, 2) [m] counter-clockwise support polygon at `t` [s].
     fn support_polygon<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyAny>> {
         let polygon = self.plan.support_polygon(real(py, "t", t)?);
         let v = polygon.vertices();
         array(py, v.as_flattened(), &[v.len(), 2])
     }
 
+    /// The polygons at many times (N,) at once: a table (P, 8, 2) and (N,) indices into it.
     fn support_polygons<'py>(
         &self,
         py: Python<'py>,
@@ -627,6 +656,7 @@ impl PyPlan {
 
     // ------------------------------------------------------------------ replanning
 
+    /// This plan up to `t` [s], then the footholds `poses` (M, 3); see the stubs.
     #[pyo3(signature = (t, poses, sides = None, *, touchdown = None, min_swing_left = 0.0))]
     fn replanned(
         &self,
@@ -736,6 +766,7 @@ impl PyPlan {
         )
     }
 
+    /// Pickles through :meth:`to_dict`.
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
