@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp import sweeps
+from gzmp import studies
 from gzmp.errors import ConfigError, InvalidArgumentError
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -25,7 +25,7 @@ SHORT = {"plan": {"n_steps": 1}, "walk": {"disturbance": {"amplitude": 8.0}}}
 
 
 def deterministic(row: dict) -> dict:
-    return {k: v for k, v in row.items() if k not in sweeps.TIMING}
+    return {k: v for k, v in row.items() if k not in studies.TIMING}
 
 
 def csv_rows(path: pathlib.Path) -> list[dict]:
@@ -36,7 +36,7 @@ def csv_rows(path: pathlib.Path) -> list[dict]:
 
 
 def test_plan_runs_grid_order_and_seeded_random() -> None:
-    runs = sweeps.plan_runs({"a": [1, 2], "b": ["x", "y", "z"]})
+    runs = studies.plan_runs({"a": [1, 2], "b": ["x", "y", "z"]})
     assert runs[:4] == [
         {"a": 1, "b": "x"},
         {"a": 1, "b": "y"},
@@ -44,13 +44,13 @@ def test_plan_runs_grid_order_and_seeded_random() -> None:
         {"a": 2, "b": "x"},
     ]
     assert len(runs) == 6
-    rnd = sweeps.plan_runs(
+    rnd = studies.plan_runs(
         {"a": [1]},
         {"r": {"log_uniform": [1e-8, 1e-4]}, "s": {"integers": [0, 3]}},
         samples=5,
         seed=4,
     )
-    assert rnd == sweeps.plan_runs(
+    assert rnd == studies.plan_runs(
         {"a": [1]},
         {"r": {"log_uniform": [1e-8, 1e-4]}, "s": {"integers": [0, 3]}},
         samples=5,
@@ -63,7 +63,7 @@ def test_plan_runs_grid_order_and_seeded_random() -> None:
         ({"random": {"r": {"uniform": [0, 1]}}}, "samples"),
     ):
         with pytest.raises(InvalidArgumentError, match=match):
-            sweeps.plan_runs(bad.get("grid"), bad.get("random"), bad.get("samples", 0))
+            studies.plan_runs(bad.get("grid"), bad.get("random"), bad.get("samples", 0))
 
 
 def test_sweep_rows_carry_overrides_and_metrics(tmp_path: pathlib.Path) -> None:
@@ -81,7 +81,7 @@ def test_sweep_rows_carry_overrides_and_metrics(tmp_path: pathlib.Path) -> None:
     assert rows[0]["zmp_error_rms_m"] != rows[1]["zmp_error_rms_m"]  # seeds differ
     on_disk = {r["run_id"]: r for r in csv_rows(tmp_path / "rows.csv")}  # in finishing order
     assert [deterministic(on_disk[r["run_id"]]) for r in rows] == [deterministic(r) for r in rows]
-    arr = sweeps.to_structured(rows)
+    arr = studies.to_structured(rows)
     assert arr["zmp_error_rms_m"].dtype == np.float64 and arr["fell"].dtype == np.bool_
     pq = pytest.importorskip("pyarrow.parquet")
     assert pq.read_table(tmp_path / "rows.parquet").num_rows == 4
@@ -146,10 +146,10 @@ def test_ray_gives_the_same_rows_as_the_local_pool(tmp_path: pathlib.Path) -> No
 
 
 def test_sweep_and_tune_files_load() -> None:
-    spec = sweeps.load_spec(ROOT / "examples" / "lambda_sweep.toml")
+    spec = studies.load_spec(ROOT / "examples" / "lambda_sweep.toml")
     assert spec["grid"]["generator.lambda_h"] == [1.0, 3.0, 10.0, 30.0, 100.0]
     assert spec["grid"]["walk.disturbance.seed"] == list(range(20))
-    tune = sweeps.load_spec(ROOT / "examples" / "tune_weights.toml")["tune"]
+    tune = studies.load_spec(ROOT / "examples" / "tune_weights.toml")["tune"]
     assert set(tune["space"]) == {"generator.lambda_h", "generator.r", "generator.q_e"}
 
 
@@ -157,10 +157,10 @@ def test_sweep_file_mistakes_are_named(tmp_path: pathlib.Path) -> None:
     path = tmp_path / "s.toml"
     path.write_text("[sweep]\ngird = 1\n")
     with pytest.raises(ConfigError, match=r"\[sweep\]: unknown key 'gird'"):
-        sweeps.load_spec(path)
+        studies.load_spec(path)
     path.write_text('[sweep.grid]\n"generator.lambda_h" = 3\n')
     with pytest.raises(ConfigError, match=r"\[sweep.grid\] generator.lambda_h"):
-        sweeps.load_spec(path)
+        studies.load_spec(path)
 
 
 def test_cli_sweep_writes_rows_and_figure(tmp_path: pathlib.Path) -> None:
@@ -276,7 +276,7 @@ def test_malformed_sweep_files_are_config_errors(
     path = tmp_path / "s.toml"
     path.write_text(text)
     with pytest.raises(ConfigError, match=match):
-        sweeps.load_spec(path)
+        studies.load_spec(path)
 
 
 def test_tune_refuses_a_study_of_other_settings(tmp_path: pathlib.Path) -> None:

@@ -7,19 +7,25 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp import experiments, walking
-from gzmp._gzmp import controller_defaults, walk
+from gzmp import experiments
+from gzmp._gzmp import controller_defaults
 from gzmp.errors import InvalidArgumentError
 from gzmp.models import biped12
 
 STEPS = 3  # a few steps: 5 s of walking
 
 
+def run(name: str, **overrides) -> tuple[gzmp.Walk, dict]:
+    """Experiment ``name`` walked by ``gzmp.run``: the walk and its metrics."""
+    walk = gzmp.run(experiments.configuration(name, **overrides))
+    return walk, walk.metrics
+
+
 @pytest.fixture(scope="module")
-def walks() -> dict[str, tuple[dict, dict]]:
+def walks() -> dict[str, tuple[gzmp.Walk, dict]]:
     names = ("table_cart", "table_cart_predicted", "general_predicted", "general")
-    runs = {name: walking.run(name, n_steps=STEPS) for name in names}
-    runs["general_predicted_no_push"] = walking.run("general_predicted", n_steps=STEPS, push=0.0)
+    runs = {name: run(name, n_steps=STEPS) for name in names}
+    runs["general_predicted_no_push"] = run("general_predicted", n_steps=STEPS, push=0.0)
     return runs
 
 
@@ -115,9 +121,22 @@ def test_log_has_the_documented_fields(walks):
         "external_force": (n, 3),
         "support_polygon_distance": (n,),
         "support_polygon": (n, 8, 2),
+        "tau_commanded": (n, model.nv - 6),
+        "foot_target": (n, 2, 4),
+        "foot_wrench_planned": (n, 2, 6),
     }
     for key, shape in shapes.items():
         assert log[key].shape == shape, key
+        assert getattr(log, key) is log[key]
+    # every channel of the Rust log is an attribute with the documented shape and dtype
+    sizes = {"nq": model.nq, "nv": model.nv, "n_joints": model.nv - 6}
+    for name, info in gzmp.walking.CHANNELS.items():
+        shape = (n, *(sizes.get(d) or int(d) for d in info["shape"]))
+        assert log[name].shape == shape, name
+        assert log[name].dtype == np.dtype(info["dtype"]), name
+        assert info["doc"] and name in gzmp.Walk.describe()
+    # the simulator clamps nothing here: what acted is what was commanded
+    np.testing.assert_array_equal(log.tau, log.tau_commanded)
     # the feet carry the weight: Σ Fz ≈ M g on average
     fz = log["foot_wrench"][:, :, 2].sum(axis=1)
     assert fz.mean() == pytest.approx(model.mass * 9.81, rel=0.02)
@@ -125,9 +144,9 @@ def test_log_has_the_documented_fields(walks):
 
 
 def test_random_disturbance_is_seeded_and_recorded():
-    a = walking.run("general_predicted_random", n_steps=1, seed=3)
-    b = walking.run("general_predicted_random", n_steps=1, seed=3)
-    c = walking.run("general_predicted_random", n_steps=1, seed=4)
+    a = run("general_predicted_random", n_steps=1, seed=3)
+    b = run("general_predicted_random", n_steps=1, seed=3)
+    c = run("general_predicted_random", n_steps=1, seed=4)
     np.testing.assert_array_equal(a[0]["external_force"], b[0]["external_force"])
     assert not np.array_equal(a[0]["external_force"], c[0]["external_force"])
     assert a[1]["seed"] == 3 and a[1]["disturbance_period_s"] == 0.005
@@ -136,11 +155,11 @@ def test_random_disturbance_is_seeded_and_recorded():
 
 def test_unknown_experiment_and_override_are_refused(tmp_path):
     with pytest.raises(InvalidArgumentError, match="unknown experiment"):
-        walking.run("moonwalk")
+        experiments.configuration("moonwalk")
     with pytest.raises(InvalidArgumentError, match="unknown override"):
-        walking.run("table_cart", stride_length=0.2)
+        experiments.configuration("table_cart", stride_length=0.2)
     with pytest.raises(InvalidArgumentError, match="generator"):
-        walking.run("table_cart", generator="cart")
+        experiments.configuration("table_cart", generator="cart")
     with pytest.raises(InvalidArgumentError, match="unknown experiment"):
         experiments.reproduce(tmp_path / "out", only="moonwalk")
     assert not (tmp_path / "out").exists()
@@ -155,37 +174,45 @@ def _inputs(n_steps: int = 1):
     return robot, gen, sim, plan.zmp_reference(0.005), feet
 
 
-def test_walk_refuses_bad_input():
+def _walker(robot, gen, zref, feet, com_height=0.27, **kw):
+    kw.setdefault("settings", {"predicted": False})
+    return gzmp.Walker.from_arrays(robot, gen, zref, feet.left, feet.right, com_height, **kw)
+
+
+def test_walker_refuses_bad_input():
     robot, gen, sim, zref, feet = _inputs()
     with pytest.raises(InvalidArgumentError, match="zmp_ref must have shape"):
-        walk(robot, gen, sim, zref[:, :1], feet.left, feet.right, 0.27)
+        _walker(robot, gen, zref[:, :1], feet)
     with pytest.raises(InvalidArgumentError, match="samples"):
-        walk(robot, gen, sim, zref[:-1], feet.left, feet.right, 0.27)
+        _walker(robot, gen, zref[:-1], feet)
     with pytest.raises(InvalidArgumentError, match="feedback"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, feedback="loud")
+        _walker(robot, gen, zref, feet, settings={"predicted": False, "feedback": "loud"})
+    with pytest.raises(InvalidArgumentError, match="unknown walk setting"):
+        _walker(robot, gen, zref, feet, settings={"predictd": False})
     with pytest.raises(InvalidArgumentError, match="unknown controller setting"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"foo": 1.0})
+        _walker(robot, gen, zref, feet, controller={"foo": 1.0})
     with pytest.raises(InvalidArgumentError, match="com_weight"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com_weight": -1})
+        _walker(robot, gen, zref, feet, controller={"com_weight": -1})
     with pytest.raises(InvalidArgumentError, match=r"com.*\(kp, kv, ki\)"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"com": (1.0, 2.0)})
+        _walker(robot, gen, zref, feet, controller={"com": (1.0, 2.0)})
     with pytest.raises(InvalidArgumentError, match="com_height"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, -0.27)
+        _walker(robot, gen, zref, feet, com_height=-0.27)
     with pytest.raises(InvalidArgumentError, match="FootTrajectory"):
-        walk(robot, gen, sim, zref, object(), feet.right, 0.27)
-    with pytest.raises(InvalidArgumentError, match="zmp_offset"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, zmp_offset=np.zeros((3, 2)))
+        gzmp.Walker.from_arrays(robot, gen, zref, object(), feet.right, 0.27)
     bad = np.array(zref)
     bad[5, 0] = np.nan
     with pytest.raises(InvalidArgumentError, match="non-finite"):
-        walk(robot, gen, sim, bad, feet.left, feet.right, 0.27)
+        _walker(robot, gen, bad, feet)
     with pytest.raises(InvalidArgumentError, match='unknown controller setting "left_foot"'):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, controller={"left_foot": "nose"})
+        _walker(robot, gen, zref, feet, controller={"left_foot": "nose"})
     with pytest.raises(InvalidArgumentError, match="not reachable"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.6)
+        _walker(robot, gen, zref, feet, com_height=0.6)
     gen10 = gzmp.Generator("table_cart", dt=0.0025, com_height=0.27, preview_steps=400)
     with pytest.raises(InvalidArgumentError, match=r"samples|multiple"):
-        walk(robot, gen10, sim, zref, feet.left, feet.right, 0.27)
+        _walker(robot, gen10, zref, feet)
+    walker = _walker(robot, gen, zref, feet)
+    with pytest.raises(InvalidArgumentError, match="the walker ticks every"):
+        gzmp._gzmp.run_walk(walker, gzmp.Simulator(robot.model, dt=2e-3))
 
 
 def test_progress_callback_can_stop_and_its_errors_propagate():
@@ -196,38 +223,34 @@ def test_progress_callback_can_stop_and_its_errors_propagate():
         seen.append((done, total))
         return False
 
-    log = walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, progress=stop_after_one)
+    log = gzmp._gzmp.run_walk(_walker(robot, gen, zref, feet), sim, progress=stop_after_one)
     assert seen == [(1000, len(feet.time))]
-    assert len(log["t"]) == 1000 and "stopped" in log["stop_reason"]
+    assert len(log["channels"]["t"]) == 1000 and "stopped" in log["stop_reason"]
 
     def boom(done: int, total: int) -> bool:
         raise RuntimeError("from the callback")
 
     with pytest.raises(RuntimeError, match="from the callback"):
-        walk(robot, gen, sim, zref, feet.left, feet.right, 0.27, progress=boom)
+        gzmp._gzmp.run_walk(_walker(robot, gen, zref, feet), sim, progress=boom)
 
 
 def test_controller_defaults_round_trip():
     d = controller_defaults()
     assert "left_foot" not in d and len(d["com"]) == 3  # the soles are the robot's
     robot, gen, sim, zref, feet = _inputs()
-    log = walk(
-        robot, gen, sim, zref, feet.left, feet.right, 0.27, controller=d,
-        progress=lambda done, total: done < 1000,
-    )  # fmt: skip
+    walker = _walker(robot, gen, zref, feet, controller=d)
+    log = gzmp._gzmp.run_walk(walker, sim, progress=lambda done, total: done < 1000)
     assert log["fell_at"] is None
 
 
 def test_zmp_off_the_support_too_long_stops_the_walk_there() -> None:
     """The support criterion runs inside the loop: the walk ends at its detection time."""
-    from gzmp import walking
-
     common = {"n_steps": 4, "push_angle": 1.5708, "push_start": 2.5, "push_end": 2.6,
               "outside_support_limit": 0.002}  # fmt: skip
-    log, m = walking.run("general_predicted", push=15.3, **common)
+    log, m = run("general_predicted", push=15.3, **common)
     assert m["fell"] and "support polygon" in m["stop_reason"]
     dt = log["dt"]
     assert m["fell_at_s"] == pytest.approx(log["t"][-1], abs=2 * dt)
     assert log["t"][-1] < 2.7 and m["outside_support_max_s"] >= 0.002
-    kept, m_kept = walking.run("general_predicted", push=12.0, **common)
+    kept, m_kept = run("general_predicted", push=12.0, **common)
     assert not m_kept["fell"] and kept["t"].shape == (6000,)

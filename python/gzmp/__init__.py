@@ -11,6 +11,10 @@ equation is exact for the full multibody dynamics. The numerics run in Rust (``g
 >>> traj = gen.run(plan.zmp_reference(gen.dt))
 >>> traj.com.shape
 (2200, 2)
+
+A whole walk: ``gzmp.run(config) -> gzmp.Walk``; the online walk in a loop of one's own:
+``gzmp.Walker(config)`` (``start``, then ``tick(q, v)`` every ``walker.dt``); the pattern
+controller alone: ``gzmp.Controller(robot)``.
 """
 
 from __future__ import annotations
@@ -18,19 +22,25 @@ from __future__ import annotations
 from gzmp import errors, models, robots
 from gzmp._gzmp import (
     MAX_PREVIEW_STEPS,
+    ControlOutput,
+    Controller,
+    FootTarget,
     Gains,
     Generator,
     Model,
     PatternSample,
     Robot,
     Simulator,
+    Targets,
     Trajectory,
+    Walker,
     __version__,
     controller_defaults,
+    defaults,
     predict_momentum,
-    walk,
 )
 from gzmp.errors import (
+    ConcurrentUseError,
     ConfigError,
     ConfigWarning,
     EmptyQueueError,
@@ -50,10 +60,15 @@ from gzmp.footsteps import FootstepPlan, paper_walk
 
 _SUBMODULES = (
     "analysis", "animation", "bench", "cli", "config", "experiments", "footsteps", "planning",
-    "plotting", "prediction", "progress", "replanning", "scenario", "studies", "sweeps", "tuning",
+    "plotting", "prediction", "progress", "replanning", "scenario", "studies",
     "walking",
 )  # fmt: skip
-_FUNCTIONS = {"sweep": "gzmp.studies", "tune": "gzmp.studies"}
+_FUNCTIONS = {
+    "sweep": "gzmp.studies",
+    "tune": "gzmp.studies",
+    "run": "gzmp.walking",
+    "Walk": "gzmp.walking",
+}
 
 
 def __getattr__(name: str) -> object:
@@ -70,7 +85,11 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "MAX_PREVIEW_STEPS",
+    "ConcurrentUseError",
     "ConfigError",
+    "ControlOutput",
+    "Controller",
+    "FootTarget",
     "ConfigWarning",
     "EmptyQueueError",
     "FootstepPlan",
@@ -90,14 +109,18 @@ __all__ = [
     "RobotFellError",
     "SimulationDivergedError",
     "Simulator",
+    "Targets",
     "Trajectory",
     "UnreachableTargetError",
+    "Walk",
+    "Walker",
     "__version__",
     "controller_defaults",
+    "defaults",
     "errors",
     "models",
     "paper_walk",
     "predict_momentum",
     "robots",
-    "walk",
+    "run",
 ]

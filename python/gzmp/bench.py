@@ -51,7 +51,7 @@ def run_benchmarks(
     ``quick``: fewer repetitions and a shorter walk (for tests; noisier numbers).
     """
     import gzmp
-    from gzmp import walking
+    from gzmp import experiments, walking
 
     scale = 0.1 if quick else 1.0
     repeats = 3 if quick else 7
@@ -136,7 +136,9 @@ def run_benchmarks(
             "µs",
         )
     )
-    log, metrics = walking.run("general_predicted", n_steps=1 if quick else 3)
+    cfg = experiments.configuration("general_predicted", n_steps=1 if quick else 3)
+    log = walking.run(cfg)
+    metrics = log.metrics
     q0 = log["q"][0]  # the walk's start pose: standing on both soles
     tau = model.rnea(q0, np.zeros(model.nv), np.zeros(model.nv))[6:]
     sim = gzmp.Simulator(model, dt=1e-3, iterations=1)
@@ -154,6 +156,18 @@ def run_benchmarks(
             1e6 * statistics.median(times),
             "µs",
             "≤ 100 µs (Rust)",
+        )
+    )
+    walker = gzmp.Walker(cfg)
+    walker.start(q0)
+    v0 = np.zeros(model.nv)
+    ticks = max(50, calls // 20)
+    done(
+        Measurement(
+            "Walker.tick (biped12 standing start)",
+            1e6 * _per_call(lambda: walker.tick(q0, v0), ticks, repeats),
+            "µs",
+            "≤ 60 µs on G1 (benches/walker_tick.py)",
         )
     )
     done(

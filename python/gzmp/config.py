@@ -57,6 +57,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from gzmp import robots
+from gzmp._gzmp import defaults
 from gzmp.errors import ConfigError, ConfigWarning, InvalidArgumentError, InvalidModelError
 from gzmp.footsteps import FootstepPlan
 from gzmp.robots import RobotConfig
@@ -86,6 +87,11 @@ COLLISIONS = ("none", "all")
 EFFORT_LIMITS = ("clamp", "error", "ignore")
 
 
+_DEFAULTS = defaults()
+_GENERATOR, _WALK = _DEFAULTS["generator"], _DEFAULTS["walk"]
+"""gzmp's defaults, owned once in Rust (``gzmp.defaults()``): the schema below reads them."""
+
+
 def _require(ok: bool, key: str, message: str) -> None:
     if not ok:
         raise InvalidArgumentError(f"{key} {message}")
@@ -96,15 +102,15 @@ class GeneratorConfig:
     """``[generator]``: the pattern generator (:class:`gzmp.Generator`). ``com_height``,
     ``mass`` and ``gravity`` left unset (None) are the robot's (:meth:`resolved`)."""
 
-    model: str = "general"  # "table_cart" or "general"
-    dt: float = 0.005  # [s] sampling period
+    model: str = _GENERATOR["model"]  # "table_cart" or "general"
+    dt: float = _GENERATOR["dt"]  # [s] sampling period
     com_height: float | None = None  # [m] constant COM height z_c (default: the robot's)
     mass: float | None = None  # [kg] (default: the robot's; another value is a warning)
     gravity: float | None = None  # [m/s²] (default: the robot's; walks require it)
-    q_e: float = 1.0  # weight of the ZMP error sum
-    r: float = 1e-6  # weight of the inputs
-    lambda_h: float = 10.0  # weight of the HAM (general model)
-    preview_time: float = 2.0  # [s] preview horizon; inf: to the end of the plan (N_L → ∞)
+    q_e: float = _GENERATOR["q_e"]  # weight of the ZMP error sum
+    r: float = _GENERATOR["r"]  # weight of the inputs
+    lambda_h: float = _GENERATOR["lambda_h"]  # weight of the HAM (general model)
+    preview_time: float = _GENERATOR["preview_time"]  # [s] preview; inf: to the plan's end
 
     def __post_init__(self) -> None:
         _require(
@@ -215,20 +221,22 @@ class DisturbanceConfig:
 class WalkConfig:
     """``[walk]``: the closed loop generator → pattern controller → rapier simulator."""
 
-    predicted: bool = True  # preview the legs' predicted momentum as the known ZMP offset
+    predicted: bool = _WALK["predicted"]  # preview the legs' predicted momentum (known offset)
     track_ham: bool = True  # HAM task on (needs the general model or the prediction)
-    feedback: str = "off"  # measured-ZMP feedback: "off", "raw" (the paper) or "filtered"
-    cutoff: float = 20.0  # [Hz] low-pass of the "filtered" feedback
-    single_support_only: bool = True  # "filtered": feed back in single support only
-    sim_dt: float = 1e-3  # [s] simulator and controller period
-    sim_iterations: int = 1  # rapier solver iterations
+    feedback: str = _WALK["feedback"]  # measured-ZMP feedback: "off", "raw" or "filtered"
+    cutoff: float = _WALK["cutoff"]  # [Hz] low-pass of the "filtered" feedback
+    single_support_only: bool = _WALK["single_support_only"]  # "filtered": single support only
+    sim_dt: float = _WALK["sim_dt"]  # [s] simulator and controller period
+    sim_iterations: int = _WALK["sim_iterations"]  # rapier solver iterations
     push: PushConfig = field(default_factory=PushConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
-    outside_support_limit: float = 0.1  # [s] ZMP off the planned support (or no contact): a fall
+    outside_support_limit: float = _WALK["outside_support_limit"]  # [s] ZMP off the support: fall
     foot_contact: str = "sole"  # "sole": boxes of the robot's sole size; "urdf": its foot shapes
-    collisions: str = "none"  # the rest of the robot vs the ground: "none" or "all" (URDF)
-    effort_limit: str = "clamp"  # a torque beyond the URDF's effort: "clamp", "error", "ignore"
+    collisions: str = _WALK["collisions"]  # the rest of the robot vs the ground: "none", "all"
+    effort_limit: str = _WALK["effort_limit"]  # torque beyond the effort: clamp, error, ignore
     stepping: bool = False  # capture-point stepping: move the next foothold to catch a push
+    prediction_passes: int = _WALK["prediction_passes"]  # most predictions of the fixed point
+    prediction_tolerance: float = _WALK["prediction_tolerance"]  # [m] it settles below this
 
     def __post_init__(self) -> None:
         _require(
@@ -261,6 +269,28 @@ class WalkConfig:
         _require(
             self.sim_iterations >= 1, "sim_iterations", f"must be >= 1, got {self.sim_iterations}"
         )
+        _require(
+            self.prediction_passes >= 1,
+            "prediction_passes",
+            f"must be >= 1, got {self.prediction_passes}",
+        )
+        _require(
+            self.prediction_tolerance > 0.0,
+            "prediction_tolerance",
+            f"must be positive [m], got {self.prediction_tolerance}",
+        )
+
+    def walker_settings(self) -> dict[str, Any]:
+        """The settings of :class:`gzmp.Walker` (``defaults()["walk"]``'s walker keys)."""
+        return {
+            "predicted": self.predicted,
+            "feedback": self.feedback,
+            "cutoff": self.cutoff,
+            "single_support_only": self.single_support_only,
+            "prediction_passes": self.prediction_passes,
+            "prediction_tolerance": self.prediction_tolerance,
+            "outside_support_limit": self.outside_support_limit,
+        }
 
 
 @dataclass(frozen=True)

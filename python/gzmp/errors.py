@@ -9,6 +9,7 @@ derive from :class:`ValueError`, so ``except ValueError`` works as it would for 
 from __future__ import annotations
 
 __all__ = [
+    "ConcurrentUseError",
     "ConfigError",
     "ConfigWarning",
     "EmptyQueueError",
@@ -81,6 +82,11 @@ class UnreachableTargetError(InvalidArgumentError):
 class ReplanError(InvalidArgumentError):
     """A replan a walk cannot take: one that starts in the past (before the next generator
     sample), changes a foothold already stood on, or arrives malformed; the message says which."""
+
+
+class ConcurrentUseError(GzmpError, RuntimeError):
+    """A stateful object (a :class:`gzmp.Walker`, a :class:`gzmp.Controller`) was called from a
+    second thread while a first was inside one of its methods; give each thread its own."""
 
 
 class InternalError(GzmpError, RuntimeError):

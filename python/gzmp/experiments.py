@@ -1,5 +1,6 @@
 """The paper's experiments: the patterns of section II (Figs. 2 and 3) and the closed-loop
-walks of section III (Figs. 5–10, :mod:`gzmp.walking`).
+walks of section III (Figs. 5–10) as configurations (:data:`EXPERIMENTS`, :func:`configuration`),
+walked by :func:`gzmp.run`.
 
 ``reproduce_patterns`` builds the paper's walk (0.85 s single + 0.15 s double support,
 0.15 m stride, two steps of preview, Q_e = I, R = 10⁻⁶ I, λ_H = 10), generates the
@@ -18,13 +19,61 @@ from typing import Any
 
 import numpy as np
 
+from gzmp import config as configuration_module
 from gzmp import plotting
 from gzmp._gzmp import Trajectory, __version__
 from gzmp.config import Config, GeneratorConfig
+from gzmp.errors import InvalidArgumentError
 from gzmp.footsteps import FootstepPlan
 from gzmp.robots import RobotConfig
 
-__all__ = ["PAPER_COM_HEIGHT", "PatternSettings", "reproduce", "reproduce_patterns", "run"]
+__all__ = [
+    "EXPERIMENTS",
+    "PAPER_COM_HEIGHT",
+    "PatternSettings",
+    "configuration",
+    "reproduce",
+    "reproduce_patterns",
+]
+
+_TABLE_CART = {"generator.model": "table_cart", "walk.track_ham": False}
+_GENERAL = {"generator.model": "general", "walk.track_ham": True}
+_OFF = {"walk.predicted": False, "walk.feedback": "off"}
+_QUIET = {"walk.push.force": 0.0, "walk.disturbance.amplitude": 0.0}
+
+EXPERIMENTS: dict[str, dict[str, Any]] = {
+    "table_cart": {**_TABLE_CART, **_OFF, **_QUIET},
+    "general": {**_GENERAL, **_OFF, **_QUIET, "walk.feedback": "raw", "walk.push.force": 5.0},
+    "general_random": {
+        **_GENERAL, **_OFF, **_QUIET, "walk.feedback": "raw", "walk.disturbance.amplitude": 8.0
+    },
+    "table_cart_predicted": {**_TABLE_CART, **_OFF, **_QUIET, "walk.predicted": True},
+    "general_predicted": {**_GENERAL, **_OFF, **_QUIET, "walk.predicted": True,
+                          "walk.push.force": 5.0},
+    "general_predicted_random": {
+        **_GENERAL, **_OFF, **_QUIET, "walk.predicted": True, "walk.disturbance.amplitude": 8.0
+    },
+    "table_cart_feedback": {**_TABLE_CART, **_OFF, **_QUIET, "walk.feedback": "raw"},
+}  # fmt: skip
+"""The walks of ``gzmp reproduce`` as overrides of a base configuration; paper Figs. 5–6
+(``table_cart``), 7–8 (``general``), 9–10 (``general_random``); the others separate what the
+momentum prediction and the feedback contribute (``shared/notes/walking.md``)."""
+
+
+def configuration(name: str, base: Config | None = None, **overrides: Any) -> Config:
+    """The configuration of experiment ``name`` (a key of :data:`EXPERIMENTS`) on ``base``
+    (default: the packaged defaults, the paper's robot) with ``overrides`` ({dotted key, alias
+    or unique field name: value}, :func:`gzmp.config.resolve_key`), checked as a walk; walk it
+    with :func:`gzmp.run`."""
+    if name not in EXPERIMENTS:
+        raise InvalidArgumentError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
+    base = base if base is not None else configuration_module.from_dict({})
+    try:
+        keys = {configuration_module.resolve_key(k): v for k, v in overrides.items()}
+    except InvalidArgumentError as e:
+        raise InvalidArgumentError(f"{e} (experiment {name!r})") from None
+    cfg = base.with_overrides({**EXPERIMENTS[name], **keys, "name": name})
+    return cfg.experiment()
 
 PAPER_COM_HEIGHT = 0.30
 """[m] The constant COM height z_c of the paper's section II (Figs. 2–3)."""
@@ -145,16 +194,6 @@ def _predicted_momentum(s: PatternSettings, out: pathlib.Path, results: dict[str
     }
 
 
-def run(name: str, **overrides: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """One closed-loop walking experiment of :data:`gzmp.walking.EXPERIMENTS` (``table_cart``,
-    ``general``, ``general_random``, ``table_cart_predicted``, ``general_predicted``,
-    ``general_predicted_random``, ``table_cart_feedback``) with field ``overrides``; returns
-    ``(log, metrics)``. See :func:`gzmp.walking.run`."""
-    from gzmp import walking
-
-    return walking.run(name, **overrides)
-
-
 _FIGURES = {
     "table_cart": "Figs. 5–6",
     "general": "Figs. 7–8",
@@ -204,12 +243,8 @@ def reproduce(
     settings. ``progress``: progress bars on stderr (None: when stderr is a terminal)."""
     from gzmp import animation, config, walking
 
-    if only is not None and only not in walking.EXPERIMENTS:
-        from gzmp.errors import InvalidArgumentError
-
-        raise InvalidArgumentError(
-            f"unknown experiment {only!r}; known: {', '.join(walking.EXPERIMENTS)}"
-        )
+    if only is not None and only not in EXPERIMENTS:
+        raise InvalidArgumentError(f"unknown experiment {only!r}; known: {', '.join(EXPERIMENTS)}")
     patterns = PatternSettings() if base is None else PatternSettings.of(base)
     base = base if base is not None else config.from_dict({})
     robot = base.built_robot()
@@ -228,10 +263,11 @@ def reproduce(
         "plan": asdict(base.plan),
     }
     results["walking"] = {}
-    names = [only] if only else list(walking.EXPERIMENTS)
+    names = [only] if only else list(EXPERIMENTS)
     overrides = {} if seed is None else {"seed": int(seed)}
     for name in names:
-        log, m = walking.run(name, progress=progress, base=base, **overrides)
+        log = walking.run(configuration(name, base, **overrides), progress=progress)
+        m = log.metrics
         plan = base.plan
         label = f"{name} ({_FIGURES[name]})" if name in _FIGURES else name
         figs = [
@@ -255,8 +291,8 @@ def reproduce(
                 )
             )
         results["figures"].extend(str(f) for f in figs)
-        walking.save_log(log, out / f"{name}.npz")
-        m["settings"] = log["settings"]
+        log.save(out / f"{name}.npz")
+        m["settings"] = log.settings
         results["walking"][name] = m
     summary = (
         f"# gzmp {__version__}: closed-loop walks of {robot.name} (measured ZMP vs reference)\n\n"

@@ -1,13 +1,12 @@
-"""Planning with the legs' angular momentum predicted from the plan (``shared/notes/walking.md``).
+"""The pattern with the legs' angular momentum predicted from the plan
+(``shared/notes/walking.md``), for plotting and planning without a walk.
 
-The generator's output equation p = C X + d previews a known ZMP offset d. Along a walking plan,
-the angular momentum of the swinging legs is known in advance: with both soles (footsteps and
-swing trajectories), the COM (the pattern's x, y at the constant height) and an upright base
-prescribed, the 18 coordinates of a legs-only biped are fixed — a bigger robot holds the rest
-at its posture — so q(t), v(t) and H_known(t) follow from kinematics
-(:func:`gzmp.predict_momentum`, in Rust). The COM pattern depends on d and d on the
-COM, so the two are iterated: prediction → pattern with d = S Ḣ_known/(M g) → prediction, until
-d changes by less than a tolerance.
+The generator's output equation p = C X + d previews a known ZMP offset d. Along a walking plan
+the angular momentum of the swinging legs is known in advance: with both soles, the COM (the
+pattern's x, y at the constant height) and an upright base prescribed, the stance kinematics
+gives q(t), v(t) and H_known(t) (:func:`gzmp.predict_momentum`). The COM pattern depends on d and
+d on the COM: the two are iterated to a fixed point — once, in Rust, by the :class:`gzmp.Walker`
+a walk is made of. :func:`plan_with_predicted_momentum` asks a Walker for it.
 """
 
 from __future__ import annotations
@@ -18,8 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gzmp._gzmp import Generator, Robot, Trajectory, predict_momentum
-from gzmp.footsteps import FootstepPlan
+from gzmp._gzmp import Generator, Robot, Trajectory, Walker
 
 __all__ = ["PredictedPlan", "plan_with_predicted_momentum"]
 
@@ -29,9 +27,9 @@ class PredictedPlan:
     """A pattern generated with the predicted leg momentum as its known ZMP offset."""
 
     pattern: Trajectory
-    """The generator's pattern for the last offset."""
+    """The generator's pattern for the settled offset."""
     prediction: dict[str, Any]
-    """The last prediction (q, v, h, h_rate, ham, ham_rate, zmp_offset, …)."""
+    """The settled prediction: ``zmp_offset``, ``ham``, ``ham_rate`` (N, 2)."""
     passes: int
     """Predictions made (the first one is for the pattern without offset)."""
     changes: list[float]
@@ -46,53 +44,34 @@ class PredictedPlan:
 def plan_with_predicted_momentum(
     robot: Robot,
     generator: Generator,
-    plan: FootstepPlan,
+    plan: Any,
     *,
-    tolerance: float = 1e-4,
-    max_passes: int = 10,
+    tolerance: float | None = None,
+    max_passes: int | None = None,
 ) -> PredictedPlan:
-    """Iterates prediction and pattern until the offset moves by less than ``tolerance`` [m].
+    """The prediction ↔ pattern fixed point of ``plan`` (a :class:`gzmp.FootstepPlan` or any
+    plan with ``zmp_reference(dt)`` and ``swing_trajectories(dt)``) for ``robot`` and
+    ``generator`` (the sole trajectories sampled at the generator's period); ``tolerance`` [m]
+    and ``max_passes`` default to ``gzmp.defaults()["walk"]``'s.
 
-    Raises ``NotConvergedError`` (from ``gzmp.errors``) when ``max_passes`` are not enough, and
-    ``InvalidArgumentError`` when the plan cannot be reached by the robot's legs.
+    Raises ``NotConvergedError`` (from ``gzmp.errors``) when ``max_passes`` are not enough,
+    ``InvalidArgumentError`` when the plan cannot be reached by the robot's legs or the
+    iteration diverges.
     """
-    from gzmp.errors import NotConvergedError
-
-    if not (np.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"tolerance must be positive, got {tolerance}")
-    if max_passes < 1:
-        raise ValueError(f"max_passes must be ≥ 1, got {max_passes}")
     dt = generator.dt
     zmp_ref = plan.zmp_reference(dt)
     feet = plan.swing_trajectories(dt)
-    height = np.full(len(zmp_ref), generator.com_height)
-    offset = np.zeros_like(zmp_ref)
-    pattern = generator.run(zmp_ref)
-    changes: list[float] = []
-    q_guess = None
-    for passes in range(1, max_passes + 1):
-        com = np.column_stack([pattern.com, height])
-        prediction = predict_momentum(
-            robot,
-            com,
-            feet.left.position,
-            feet.left.yaw,
-            feet.right.position,
-            feet.right.yaw,
-            dt,
-            q_guess=q_guess,
-        )
-        q_guess = prediction["q"]  # each sample starts from its last solution
-        new_offset = prediction["zmp_offset"]
-        change = float(np.abs(new_offset - offset).max())
-        offset = new_offset
-        pattern = generator.run(zmp_ref, zmp_offset=offset)
-        if passes > 1:
-            changes.append(change)
-            if change < tolerance:
-                return PredictedPlan(pattern, prediction, passes, changes)
-    last = f"last change of the ZMP offset {changes[-1]:.2e} m" if changes else "no change yet"
-    raise NotConvergedError(
-        f"the momentum prediction did not settle within max_passes = {max_passes} passes "
-        f"({last}, tolerance = {tolerance:.1e} m); raise max_passes or tolerance"
-    )
+    settings: dict[str, Any] = {"predicted": True}
+    if tolerance is not None:
+        settings["prediction_tolerance"] = float(tolerance)
+    if max_passes is not None:
+        settings["prediction_passes"] = int(max_passes)
+    walker = Walker.from_arrays(
+        robot, generator, zmp_ref, feet.left, feet.right, generator.com_height, dt=dt,
+        settings=settings,
+    )  # fmt: skip
+    known = walker.known_momentum
+    assert known is not None
+    pattern = generator.run(zmp_ref, zmp_offset=known["zmp_offset"])
+    report = walker.prediction
+    return PredictedPlan(pattern, dict(known), report["passes"], list(report["changes"][1:]))

@@ -1,16 +1,16 @@
 """Replanning a closed-loop walk: new targets or footholds at any time, and capture-point
 stepping for push recovery.
 
-A :class:`Replanner` is the callback the Rust loop (``gzmp._gzmp.walk(replan=...)``) calls at
-every generator sample. It holds the plan in force (a :class:`gzmp.planning.StepPlan`) and,
-when a replan is due, plans new footholds with :mod:`gzmp.planning` and hands the loop the new
-tail: the ZMP reference from the sample about to be consumed, the sole trajectories from the
-matching simulator step and, when the walk previews the legs' predicted momentum, the
-prediction for the tail (iterated with a copy of the generator started from its current state,
-as :func:`gzmp.prediction.plan_with_predicted_momentum` does for a whole plan). What the robot
-stands on stays; a swing in the air is retargeted from where it is (continuous position,
-velocity, acceleration); the generator takes the tail through ``replace``, so COM and ZMP
-reference stay continuous. Replans come from
+A :class:`Replanner` is the callback the Rust loop (``gzmp._gzmp.run_walk(replan=...)``) calls
+at every generator sample. It holds the plan in force (a :class:`gzmp.planning.StepPlan`) and,
+when a replan is due, plans new footholds with :mod:`gzmp.planning` — footstep placement is
+Python's — and hands the walk the new plan; the :class:`gzmp.Walker` samples it from its next
+generator sample on and, when the walk previews the legs' predicted momentum, predicts the
+tail's (in Rust: the prediction ↔ pattern fixed point from the generator's state, started
+``prediction_lead_in`` earlier on the path walked and blended in over ``prediction_blend``).
+What the robot stands on stays; a swing in the air is retargeted from where it is (continuous
+position, velocity, acceleration); the generator takes the tail through ``replace``, so COM and
+ZMP reference stay continuous. Replans come from
 
 * a schedule: ``(at, target)`` or ``(at, footholds)`` pairs (a configuration's
   ``[plan] replan = [{ at = 3.0, target = [x, y, yaw] }, …]``), or :meth:`Replanner.at`;
@@ -56,23 +56,16 @@ from gzmp.planning import (
 )
 from gzmp.robots import StepLimits
 
-__all__ = ["BLEND", "LEAD_IN", "NOTICE", "Replanner", "Stepping"]
+__all__ = ["NOTICE", "Replanner", "Stepping"]
 
 FloatArray = NDArray[np.float64]
 Callback = Callable[[dict[str, Any], "Replanner"], Any]
 
-LEAD_IN = 0.5
-"""[s] a replan's momentum prediction starts this long before the replan, on the path already
-walked, so the stance solver has settled by the replan (:meth:`Replanner._predict`)."""
 NOTICE = 3.0
 """A swing in the air is retargeted only with at least this many LIPM time constants √(z_c/g)
 before its touchdown: the preview controller then re-plans the COM with its ZMP near the
 reference. With less notice it asked for ZMP excursions of 20 cm on Talos (z_c = 0.88 m, 0.65 s
 before touchdown), and the swing lands as planned instead, the new footholds after it."""
-BLEND = 0.1
-"""[s] a replan's predicted momentum replaces the old one over this time (min-jerk blend)."""
-
-
 @dataclass(frozen=True)
 class Stepping:
     """Settings of the capture-point stepping (module docstring).
@@ -107,11 +100,6 @@ class Stepping:
                 raise InvalidArgumentError(f"stepping {name} must be positive, got {value!r}")
 
 
-class UnreachableTailError(ReplanError):
-    """The legs cannot follow a replanned walk (the momentum prediction's stance solver found a
-    sample out of reach)."""
-
-
 def _target(value: Any, where: str) -> FloatArray:
     target = np.asarray(value, dtype=float).reshape(-1)
     if target.shape != (3,) or not np.all(np.isfinite(target)):
@@ -131,13 +119,14 @@ class Replanner:
         schedule: ``(at, target)`` or ``(at, footholds (M, 3))`` pairs, ``at`` [s].
         callback: ``callback(state, replanner)`` → None, a target or footholds.
         stepping: :class:`Stepping` settings, or None (off).
-        prediction: the walk's predicted momentum (``gzmp.predict_momentum``'s dict for
-            ``plan``) when it previews it: replans then predict the momentum of their tail.
         goal: the stance centre ``[x, y, yaw]`` the walk heads for (default: the plan's
             final one).
         min_swing_left: [s] a swing in the air with less to go lands as planned (default: 0.3
             single supports or :data:`NOTICE` time constants √(z_c/g), the larger).
-        tolerance, max_passes: of the tail's momentum prediction.
+
+    A call returns None, a replan ``{"plan", "reason", "rebase"}`` or (stepping) a list of
+    alternatives, best first; the loop tells :meth:`accepted` which one the walker took (a
+    foothold the legs cannot reach along the tail is refused by the walker's prediction).
     """
 
     def __init__(
@@ -151,11 +140,8 @@ class Replanner:
         schedule: Sequence[tuple[float, Any]] = (),
         callback: Callback | None = None,
         stepping: Stepping | None = None,
-        prediction: dict[str, Any] | None = None,
         goal: Any = None,
         min_swing_left: float | None = None,
-        tolerance: float = 1e-4,
-        max_passes: int = 6,
     ) -> None:
         self.robot = robot
         self.plan = plan
@@ -173,20 +159,13 @@ class Replanner:
             if min_swing_left is None
             else float(min_swing_left)
         )
-        self.tolerance = tolerance
-        self.max_passes = max_passes
         self.goal = _target(goal, "goal") if goal is not None else self._final_centre(plan)
         self.events: list[dict[str, Any]] = []
         """Every replan made: ``time`` [s], ``reason``, ``target`` (or None), ``footholds``."""
         self._pending: list[tuple[float, Any]] = []
         self._now = 0.0
         self._last_step = -math.inf
-        self._known = None
-        if prediction is not None:
-            self._known = {
-                key: np.asarray(prediction[key])
-                for key in ("zmp_offset", "ham", "ham_rate", "q", "com")
-            }
+        self._offered: list[tuple[StepPlan, dict[str, Any]]] = []
         for at, what in schedule:
             self.at(at, what)
 
@@ -216,7 +195,7 @@ class Replanner:
 
     # ------------------------------------------------------------------ the callback
 
-    def __call__(self, state: dict[str, Any]) -> dict[str, Any] | None:
+    def __call__(self, state: dict[str, Any]) -> dict[str, Any] | list[dict[str, Any]] | None:
         t = float(state["time"])
         self._now = t
         due = [e for e in self._pending if e[0] <= t + 1e-9]
@@ -234,8 +213,9 @@ class Replanner:
 
     def _replan(self, state: dict[str, Any], what: Any, why: str) -> dict[str, Any]:
         t = float(state["time"])
+        self._offered = []
         if isinstance(what, StepPlan):
-            return self._tail(state, what, why, None, None)
+            return self._offer(state, what, why, None, None)
         arr = np.asarray(what, dtype=float)
         if arr.shape == (3,):
             self.goal = _target(arr, why)
@@ -259,7 +239,7 @@ class Replanner:
             )
         new = self.plan.replanned(t, poses, min_swing_left=self.min_swing_left)
         self._check_limits(new, t)
-        return self._tail(state, new, reason, target, None)
+        return self._offer(state, new, reason, target, None)
 
     def _check_limits(self, plan: StepPlan, t: float) -> None:
         """Every new foothold within the step limits (explicit ones are the caller's)."""
@@ -275,7 +255,14 @@ class Replanner:
 
     # ------------------------------------------------------------------ stepping
 
-    def _step(self, state: dict[str, Any]) -> dict[str, Any] | None:
+    def accepted(self, index: int) -> None:
+        """The walker took replan ``index`` of the last call: it becomes the plan in force."""
+        plan, event = self._offered[index]
+        self.plan = plan
+        self.events.append(event)
+        self._offered = []
+
+    def _step(self, state: dict[str, Any]) -> list[dict[str, Any]] | None:
         st = self.stepping
         assert st is not None
         t = float(state["time"])
@@ -320,8 +307,10 @@ class Replanner:
             acc = 6 if len(x) == 10 else 4
             rebase[acc : acc + 2] += (g / zc) * (c - x[:2])  # the pattern's ZMP kept
         self._last_step = t
-        # A foothold the legs cannot reach along the tail (the momentum prediction's stance
-        # solver says so) is moved back halfway towards the planned one, twice at most.
+        # A foothold the legs cannot reach along the tail (the walker's prediction refuses it)
+        # is moved back halfway towards the planned one, twice at most: the alternatives.
+        self._offered = []
+        offers = []
         for share in (1.0, 0.5, 0.25):
             goal_xy = s.position[k] + share * (aim - s.position[k])
             step = self.region.clip(*to_step(stand, side, np.array([*goal_xy, s.yaw[k]])))
@@ -350,15 +339,12 @@ class Replanner:
                 f"({1e3 * moved[0]:+.0f}, {1e3 * moved[1]:+.0f}) mm, touchdown "
                 f"{new_td - touchdown:+.3f} s"
             )
-            try:
-                return self._tail(state, new, reason, None, rebase)
-            except UnreachableTailError:
-                continue
-        return None
+            offers.append(self._offer(state, new, reason, None, rebase))
+        return offers
 
     # ------------------------------------------------------------------ the tail
 
-    def _tail(
+    def _offer(
         self,
         state: dict[str, Any],
         plan: StepPlan,
@@ -366,106 +352,19 @@ class Replanner:
         target: list[float] | None,
         rebase: FloatArray | None,
     ) -> dict[str, Any]:
-        k = int(state["sample"])
-        zmp_ref = plan.zmp_reference(self.dt, start=k)
-        feet = plan.swing_trajectories(self.sim_dt, start=k * self.ratio)
-        if len(feet.time) != len(zmp_ref) * self.ratio:
+        """The replan of ``plan`` for the walker (sampled by it from its next generator sample
+        on), kept as an offer until :meth:`accepted`."""
+        if abs(round(plan.duration / self.dt) * self.dt - plan.duration) > 1e-9:
             raise ReplanError(
                 f"the replanned walk lasts {plan.duration} s, not a whole number of generator "
                 f"periods ({self.dt} s)"
             )
-        tail: dict[str, Any] = {
-            "start": k, "zmp_ref": zmp_ref, "left": feet.left, "right": feet.right,
-            "reason": reason, "state": rebase,
-        }  # fmt: skip
-        if self._known is not None:
-            tail.update(self._predict(state, plan, zmp_ref, rebase))
-        self.plan = plan
         s = plan.steps
-        self.events.append(
-            {
-                "time": float(state["time"]),
-                "reason": reason,
-                "target": target,
-                "footholds": np.column_stack([s.position, s.yaw]).tolist(),
-            }
-        )
-        return tail
-
-    def _predict(
-        self, state: dict[str, Any], plan: StepPlan, zmp_ref: FloatArray, rebase: FloatArray | None
-    ) -> dict[str, Any]:
-        """The legs' momentum predicted along the tail, iterated with the generator run on from
-        its current state (``gzmp.prediction``)."""
-        from gzmp._gzmp import predict_momentum
-
-        assert self._known is not None
-        k, m = int(state["sample"]), len(zmp_ref)
-
-        def old_tail(key: str) -> FloatArray:
-            rows = self._known[key][k:]
-            out = np.empty((m, 2))
-            n = min(m, len(rows))
-            out[:n] = rows[:n]
-            out[n:] = rows[-1] if len(rows) else 0.0
-            return out
-
-        olds = {key: old_tail(key) for key in ("zmp_offset", "ham", "ham_rate")}
-        offset = olds["zmp_offset"].copy()
-        # The new momentum is blended in over BLEND (min-jerk weight): the pattern's jerk steps
-        # when its preview changes, and on a heavy robot the legs' momentum predicted for that
-        # step made a centimetre-sized step and bump in the known offset, which the general
-        # pattern answered with a 25 cm ZMP excursion (Talos).
-        tau = np.clip(np.arange(m) * self.dt / BLEND, 0.0, 1.0)
-        weight = (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2))[:, None]
-        # The stance solver of the prediction starts a sequence from a guess; started at k, a
-        # robot with joints beyond the 18 the plan fixes (arms, torso) settles its null space
-        # over the first samples, a transient of the predicted momentum. Started LEAD_IN
-        # earlier on the path already walked (same soles, same COM), it has settled by k.
-        lead = min(k, round(LEAD_IN / self.dt))
-        first = k - lead
-        feet = plan.swing_trajectories(self.dt, start=first)
-        past = self._known["com"][first:k]
-        x0 = np.asarray(state["pattern"] if rebase is None else rebase)
-        gen = self.generator.copy()
-        q_guess = self._known["q"][min(first, len(self._known["q"]) - 1)]
-        prediction: dict[str, Any] = {}
-        com = past
-        for _ in range(self.max_passes):
-            gen.reset(x0, error_sum=np.asarray(state["error_sum"]), clear_queue=True)
-            gen.push(zmp_ref, zmp_offset=offset)
-            com = np.array([gen.step().com for _ in range(m)])
-            path = np.vstack([past, com])
-            try:
-                full = predict_momentum(
-                    self.robot,
-                    np.column_stack([path, np.full(len(path), self.generator.com_height)]),
-                    feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw,
-                    self.dt, q_guess=q_guess,
-                )  # fmt: skip
-            except InvalidArgumentError as e:
-                raise UnreachableTailError(
-                    f"the replanned walk is out of the legs' reach: {e}"
-                ) from None
-            prediction = {
-                key: np.asarray(full[key])[lead:] for key in ("zmp_offset", "ham", "ham_rate", "q")
-            }
-            for key in ("zmp_offset", "ham", "ham_rate"):
-                prediction[key] = olds[key] + weight * (prediction[key] - olds[key])
-            change = float(np.abs(prediction["zmp_offset"] - offset).max())
-            offset = prediction["zmp_offset"]
-            if change < self.tolerance:
-                break
-        head = {key: value[:k] for key, value in self._known.items()}
-        self._known = {
-            "zmp_offset": np.concatenate([head["zmp_offset"], offset]),
-            "ham": np.concatenate([head["ham"], prediction["ham"]]),
-            "ham_rate": np.concatenate([head["ham_rate"], prediction["ham_rate"]]),
-            "q": np.concatenate([head["q"], prediction["q"]]),
-            "com": np.concatenate([head["com"], com]),
+        event = {
+            "time": float(state["time"]),
+            "reason": reason,
+            "target": target,
+            "footholds": np.column_stack([s.position, s.yaw]).tolist(),
         }
-        return {
-            "zmp_offset": offset,
-            "ham_known": prediction["ham"],
-            "ham_known_rate": prediction["ham_rate"],
-        }
+        self._offered.append((plan, event))
+        return {"plan": plan, "reason": reason, "rebase": rebase}

@@ -104,18 +104,18 @@ def simulate(
     progress: bool | None = False,
     animate: bool = True,
 ) -> dict[str, Any]:
-    """Walks ``config`` in closed loop on its robot (:func:`gzmp.walking.run_experiment`); writes
-    into folder ``out``: ``NAME.npz`` (the 1 kHz log and ``config_json``), ``metrics.json``,
-    ``walk_NAME.png`` (as the paper's Figs. 5, 7, 9), ``footprints_NAME.png`` (Figs. 6, 8, 10)
-    and, with ``animate``, ``walk_NAME.gif``. Returns the metrics plus ``files``."""
+    """Walks ``config`` in closed loop on its robot (:func:`gzmp.run`); writes into folder
+    ``out``: ``NAME.npz`` (the walk, :meth:`gzmp.Walk.save`), ``metrics.json``, ``walk_NAME.png``
+    (as the paper's Figs. 5, 7, 9), ``footprints_NAME.png`` (Figs. 6, 8, 10) and, with
+    ``animate``, ``walk_NAME.gif``. Returns the metrics plus ``files``."""
     from gzmp import animation, walking
 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log, metrics = walking.run_experiment(config, progress=progress)
+    log = walking.run(config, progress=progress)
+    metrics = dict(log.metrics)
     name = config.name
-    log_path = out / f"{name}.npz"
-    walking.save_log({**log, "settings": {**log["settings"], "config": config.to_dict()}}, log_path)
+    log_path = log.save(out / f"{name}.npz")
     files = [
         log_path,
         plotting.plot_walk(log, out / f"walk_{name}.png", f"Closed-loop walk: {name}"),

@@ -1,198 +1,127 @@
-"""The paper's walking experiments (section III, Figs. 5–10) on any robot.
+"""Walking a configuration: the online walk (:class:`gzmp.Walker`) in gzmp's closed loop
+(:func:`run`), and its typed result (:class:`Walk`).
 
-An experiment is a set of overrides of a :class:`gzmp.config.Config` (:data:`EXPERIMENTS`):
-which generator, whether the legs' angular momentum is predicted from the plan
-(:mod:`gzmp.prediction`) and previewed as the known ZMP offset, whether the HAM is tracked, the
-measured-ZMP feedback, and the disturbance. The closed loop (generator → pattern controller →
-rapier simulator) runs in Rust (``gzmp._gzmp.walk``); this module builds the plan, calls it,
-and summarizes the log.
-
-On the packaged defaults (the paper's robot, biped12) the settings are the paper's — 0.85 s
-single + 0.15 s double support, 0.15 m stride, two steps of preview, Q_e = I, R = 10⁻⁶ I,
-λ_H = 10 — except the COM height: biped12's legs cannot reach 0.15 m strides at the paper's
-0.30 m, so its description walks at 0.27 m (``docs/biped12.md``). Another robot brings its own
-(``gzmp reproduce --robot FILE``).
+One path for every walk: ``gzmp.run(config)`` makes the configuration's :class:`gzmp.Walker`
+(the plan, the generator, the legs' predicted momentum, the pattern controller — all in Rust)
+and its :class:`gzmp.Simulator` (rapier, the robot's soles, the push and the random
+disturbance), runs the Walker in the simulator in the Rust loop and returns a :class:`Walk`:
+the log's channels as attributes (named, shaped and documented by the Rust log,
+``gzmp._gzmp.walk_channels()``), the metrics (:attr:`Walk.metrics`, computed once, here), the
+plan walked and the configuration. ``gzmp reproduce``/``simulate``/``sweep``/``tune``, the
+paper's experiments (:mod:`gzmp.experiments`, configurations) and the scripts all go through it.
+The same :class:`gzmp.Walker` ticks in any other loop (``examples/mujoco_walk.py``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import os
-import time
-from collections.abc import Callable, Mapping
+import pathlib
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from gzmp import config as configuration
-from gzmp._gzmp import Simulator, controller_defaults, walk
+from gzmp._gzmp import Simulator, Walker, controller_defaults, run_walk, walk_channels
 from gzmp.config import Config
 from gzmp.errors import InvalidArgumentError, RobotFellError
-from gzmp.prediction import plan_with_predicted_momentum
-from gzmp.progress import ProgressBar
 
-__all__ = [
-    "EXPERIMENTS",
-    "experiment",
-    "metrics",
-    "run",
-    "run_experiment",
-    "save_log",
-    "simulated_feet",
-]
+__all__ = ["CHANNELS", "Walk", "run", "simulator", "walker_parts"]
 
 FloatArray = NDArray[np.float64]
 
-_TABLE_CART = {"generator.model": "table_cart", "walk.track_ham": False}
-_GENERAL = {"generator.model": "general", "walk.track_ham": True}
-_OFF = {"walk.predicted": False, "walk.feedback": "off"}
-_QUIET = {"walk.push.force": 0.0, "walk.disturbance.amplitude": 0.0}
+CHANNELS: dict[str, dict[str, Any]] = {c["name"]: c for c in walk_channels()}
+"""Every channel of a walk's log, from the Rust log (``walk/log.rs``): name → ``shape`` (per
+step, ``nq``/``nv``/``n_joints`` or a number), ``unit``, ``doc``, ``dtype``."""
 
-EXPERIMENTS: dict[str, dict[str, Any]] = {
-    "table_cart": {**_TABLE_CART, **_OFF, **_QUIET},
-    "general": {**_GENERAL, **_OFF, **_QUIET, "walk.feedback": "raw", "walk.push.force": 5.0},
-    "general_random": {
-        **_GENERAL, **_OFF, **_QUIET, "walk.feedback": "raw", "walk.disturbance.amplitude": 8.0
-    },
-    "table_cart_predicted": {**_TABLE_CART, **_OFF, **_QUIET, "walk.predicted": True},
-    "general_predicted": {**_GENERAL, **_OFF, **_QUIET, "walk.predicted": True,
-                          "walk.push.force": 5.0},
-    "general_predicted_random": {
-        **_GENERAL, **_OFF, **_QUIET, "walk.predicted": True, "walk.disturbance.amplitude": 8.0
-    },
-    "table_cart_feedback": {**_TABLE_CART, **_OFF, **_QUIET, "walk.feedback": "raw"},
-}  # fmt: skip
-"""The experiments of ``gzmp reproduce`` as overrides of a base configuration; paper Figs. 5–6
-(``table_cart``), 7–8 (``general``), 9–10 (``general_random``); the others separate what the
-momentum prediction and the feedback contribute (``shared/notes/walking.md``)."""
+FORMAT_VERSION = 2
+"""Of a walk's ``.npz`` (1: the arrays and ``settings_json`` of gzmp before the typed Walk)."""
 
 
-def experiment(name: str, base: Config | None = None, **overrides: Any) -> Config:
-    """Experiment ``name`` on ``base`` (default: the packaged defaults), with ``overrides``
-    ({dotted key, alias or unique field name: value}, :func:`gzmp.config.resolve_key`),
-    checked as a walk."""
-    if name not in EXPERIMENTS:
-        raise InvalidArgumentError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
-    base = base if base is not None else configuration.from_dict({})
-    try:
-        keys = {configuration.resolve_key(k): v for k, v in overrides.items()}
-    except InvalidArgumentError as e:
-        raise InvalidArgumentError(f"{e} (experiment {name!r})") from None
-    cfg = base.with_overrides({**EXPERIMENTS[name], **keys, "name": name})
-    return cfg.experiment()
+# ---------------------------------------------------------------------- the walker
 
 
-def simulated_feet(robot: Any, contact: str = "sole") -> list[Any]:
-    """The feet of ``robot`` for :class:`gzmp.Simulator`: its sole boxes (``"sole"``, under
-    its sole frames) or its foot links' own URDF collision shapes (``"urdf"``)."""
-    if contact == "urdf":
-        return list(robot.foot_links)
-    return [{"frame": frame, "size": list(robot.sole_size)} for frame in robot.sole_frames]
+def _replans(config: Config) -> bool:
+    return bool(config.plan is not None and config.plan.replan) or config.walk.stepping
 
 
-def _progress(bar: ProgressBar) -> Callable[[int, int], bool] | None:
-    if not bar.enabled:
-        return None
-
-    def report(done: int, total: int) -> bool:
-        bar.update(done, total)
-        return True
-
-    return report
-
-
-def run(
-    name: str,
-    *,
-    progress: bool | None = False,
-    base: Config | None = None,
-    replan: Callable[..., Any] | None = None,
-    **overrides: Any,
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Runs experiment ``name`` (a key of :data:`EXPERIMENTS`) on ``base`` with ``overrides``
-    (see :func:`experiment`); returns the log (arrays at the simulator's period, see
-    ``gzmp._gzmp.walk``, plus the settings) and the metrics (:func:`metrics`).
-    ``progress``: a progress bar on stderr (None: only when stderr is a terminal); ``replan``:
-    see :func:`run_experiment`."""
-    return run_experiment(experiment(name, base, **overrides), progress=progress, replan=replan)
-
-
-def _replanning_plan(plan: Any, schedule: tuple[dict[str, Any], ...], dt: float) -> Any:
+def _replannable(plan: Any, config: Config) -> Any:
     """``plan`` as a :class:`gzmp.planning.StepPlan`, standing at the end at least until one
     generator period after the last scheduled replan (so that it can take place)."""
-    import dataclasses
-    import math
-
     from gzmp.planning import StepPlan
 
     steps = plan if isinstance(plan, StepPlan) else StepPlan.from_plan(plan)
-    last = max((e["at"] for e in schedule), default=-math.inf)
+    dt = config.generator.dt
+    last = max((e["at"] for e in config.plan.replan), default=-math.inf)
     if last > steps.duration - 2 * dt:
         extra = math.ceil((last - steps.duration) / dt + 2) * dt
         steps = dataclasses.replace(steps, end_duration=steps.end_duration + extra)
     return steps
 
 
-def run_experiment(
-    config: Config,
-    *,
-    progress: bool | None = False,
-    raise_on_fall: bool = False,
-    replan: Callable[..., Any] | None = None,
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Runs the closed-loop walk of ``config`` (e.g. :func:`experiment`, or a configuration
-    file's, :func:`gzmp.config.load`); returns ``(log, metrics)`` as :func:`run` does. A fall
-    ends the walk and is reported in the metrics (``fell``, ``fell_at_s``, ``stop_reason``),
-    or raised as :class:`gzmp.errors.RobotFellError` with ``raise_on_fall``.
-
-    The walk follows ``config.planned()`` (the footsteps to ``[plan] target`` when set). It
-    replans (:class:`gzmp.replanning.Replanner`) at the times of ``[plan] replan``, whenever
-    ``replan(state, replanner)`` returns a target ``(x, y, yaw)`` or footholds ``(M, 3)``, and
-    with ``[walk] stepping`` to catch pushes; the log then holds ``plan`` (the plan walked, a
-    :class:`gzmp.planning.StepPlan`) and ``replans`` (time, reason, target, footholds)."""
-    from gzmp.replanning import Replanner, Stepping
-
-    cfg = config.experiment()
-    robot = cfg.built_robot()
-    plan, w, g = cfg.planned(), cfg.walk, cfg.generator
-    replanning = bool(cfg.plan.replan) or w.stepping or replan is not None
-    if replanning:
-        plan = _replanning_plan(plan, cfg.plan.replan, g.dt)
-    gen = g.build()
-    zmp_ref = plan.zmp_reference(g.dt)
-    kwargs: dict[str, Any] = {}
-    prediction_info: dict[str, Any] = {}
-    if w.predicted:
-        t0 = time.perf_counter()
-        planned = plan_with_predicted_momentum(robot, gen, plan)
-        prediction_info = {
-            "passes": planned.passes,
-            "offset_changes_m": planned.changes,
-            "seconds": time.perf_counter() - t0,
-        }
-        pred = planned.prediction
-        pattern_ham = planned.pattern.ham
-        kwargs["zmp_offset"] = pred["zmp_offset"]
-        kwargs["ham_known"] = pred["ham"]
-        kwargs["ham_known_rate"] = pred["ham_rate"]
-    controller = dict(cfg.controller)
-    if not w.track_ham:
+def controller_overrides(config: Config) -> dict[str, Any]:
+    """The ``[controller]`` overrides a walk of ``config`` uses: the file's, with the HAM task
+    off (weight 0) when ``[walk] track_ham = false``."""
+    controller = dict(config.controller)
+    if not config.walk.track_ham:
         controller.setdefault("ham_weight", 0.0)
+    return controller
+
+
+def walker_parts(config: Config, *, replannable: bool | None = None) -> dict[str, Any]:
+    """What :class:`gzmp.Walker` (``Walker(config)``) is made of: the robot, the generator, the
+    plan (``config.planned()``; a :class:`gzmp.planning.StepPlan` when the walk can replan —
+    ``replannable``, default: when the configuration replans) sampled — ZMP reference at the
+    generator's period, the soles at the control period —, the controller's overrides and the
+    walk's settings."""
+    cfg = config.experiment()
+    g, w = cfg.generator, cfg.walk
+    plan = cfg.planned()
+    if replannable is None:
+        replannable = _replans(cfg)
+    if replannable:
+        plan = _replannable(plan, cfg)
+    feet = plan.swing_trajectories(w.sim_dt)
+    return {
+        "robot": cfg.built_robot(),
+        "generator": g.build(),
+        "zmp_ref": plan.zmp_reference(g.dt),
+        "left": feet.left,
+        "right": feet.right,
+        "com_height": g.com_height,
+        "dt": w.sim_dt,
+        "controller": controller_overrides(cfg),
+        "settings": w.walker_settings(),
+        "plan": plan,
+    }
+
+
+def simulator(config: Config) -> Simulator:
+    """The :class:`gzmp.Simulator` of ``config``'s walk: its robot, the ``[walk]`` simulator
+    settings (period, solver iterations, the feet — sole boxes or the foot links' URDF shapes —,
+    collisions, effort limits), the robot's armature, the push and the random disturbance."""
+    cfg = config.experiment()
+    robot, w = cfg.built_robot(), cfg.walk
+    if w.foot_contact == "urdf":
+        feet: list[Any] = list(robot.foot_links)
+    else:
+        feet = [{"frame": frame, "size": list(robot.sole_size)} for frame in robot.sole_frames]
     sim = Simulator(
         robot.model,
         dt=w.sim_dt,
         iterations=w.sim_iterations,
-        feet=simulated_feet(robot, w.foot_contact),
+        feet=feet,
         collisions=w.collisions,
         armature=robot.model.armature,
         effort_limit=w.effort_limit,
     )
     if w.push.force:
-        force = [w.push.force * np.cos(w.push.angle), w.push.force * np.sin(w.push.angle), 0.0]
-        sim.apply_force(
-            robot.base_link, force, start=w.push.start, duration=w.push.end - w.push.start
-        )
+        p = w.push
+        force = [p.force * math.cos(p.angle), p.force * math.sin(p.angle), 0.0]
+        sim.apply_force(robot.base_link, force, start=p.start, duration=p.end - p.start)
     d = w.disturbance
     if d.amplitude:
         sim.set_random_disturbance(
@@ -202,58 +131,10 @@ def run_experiment(
             seed=d.seed,
             link=robot.base_link,
         )
-    feet = plan.swing_trajectories(w.sim_dt)
-    replanner = None
-    if replanning:
-        replanner = Replanner(
-            robot, plan, gen, w.sim_dt, cfg.step_limits(),
-            schedule=[(e["at"], e["target"]) for e in cfg.plan.replan], callback=replan,
-            stepping=Stepping() if w.stepping else None,
-            prediction={**pred, "com": planned.pattern.com} if w.predicted else None,
-        )  # fmt: skip
-    bar = ProgressBar(cfg.name, enabled=progress)
-    try:
-        log = walk(
-            robot, gen, sim, zmp_ref, feet.left, feet.right, g.com_height,
-            feedback=w.feedback, cutoff=w.cutoff, single_support_only=w.single_support_only,
-            controller=controller, progress=_progress(bar),
-            support_limit=w.outside_support_limit, replan=replanner, **kwargs,
-        )  # fmt: skip
-    finally:
-        bar.close()
-    log["plan"] = replanner.plan if replanner is not None else plan
-    if replanner is not None:
-        for event, made in zip(log["replans"], replanner.events, strict=True):
-            event["target"], event["footholds"] = made["target"], made["footholds"]
-    settings = cfg.to_dict()
-    settings["controller"] = {**controller_defaults(), **controller}
-    log["settings"] = settings
-    m = metrics(log, cfg)
-    if not w.predicted:  # the generator's open-loop pattern (what it plans before feedback)
-        pattern_ham = gen.run(zmp_ref).ham
-    m["pattern_ham_max"] = float(np.abs(pattern_ham).max())
-    if prediction_info:
-        m["prediction"] = prediction_info
-    if raise_on_fall and m["fell"]:
-        raise RobotFellError(m["fell_at_s"], m["stop_reason"], log, m)
-    return log, m
+    return sim
 
 
-def save_log(log: dict[str, Any], path: str | os.PathLike[str]) -> None:
-    """Writes a walk log as ``.npz``: its arrays, ``fell_at`` (NaN: no fall) and
-    ``settings_json`` (the experiment's settings), loadable with plain numpy."""
-    arrays = {k: np.asarray(v) for k, v in log.items() if isinstance(v, np.ndarray)}
-    arrays["fell_at"] = np.asarray(np.nan if log["fell_at"] is None else log["fell_at"])
-    arrays["settings_json"] = np.asarray(json.dumps(log["settings"]))
-    if "plan" in log:  # the footholds walked (replans included) and the replans
-        steps = log["plan"].footsteps()
-        arrays["footstep_position"] = steps.position
-        arrays["footstep_yaw"] = steps.yaw
-        arrays["footstep_side"] = steps.side
-        arrays["footstep_time"] = steps.time
-        arrays["replan_time"] = np.array([r["time"] for r in log.get("replans", [])], dtype=float)
-        arrays["replans_json"] = np.asarray(json.dumps(log.get("replans", [])))
-    np.savez_compressed(path, **arrays)
+# ---------------------------------------------------------------------- the result
 
 
 def _longest_outside(t: FloatArray, distance: FloatArray) -> float:
@@ -268,62 +149,414 @@ def _longest_outside(t: FloatArray, distance: FloatArray) -> float:
     return float((ends - starts).max() * dt)
 
 
-def metrics(log: Mapping[str, Any], config: Config) -> dict[str, Any]:
-    """The numbers of ``results.json`` for one walk (errors in m, angles in degrees)."""
-    t = log["t"]
-    zmp, ref = log["zmp"], log["zmp_ref"]
-    ok = np.isfinite(zmp[:, 0])
-    err = zmp[ok] - ref[ok]
-    abs_err = np.abs(err)
-    com_err = log["com"][:, :2] - log["com_ref"][:, :2]
-    simulated = float(t[-1] + log["dt"]) if len(t) else 0.0
-    w = config.walk
-
-    def rms_between(a: float, b: float) -> float:
-        sel = ok & (t >= a) & (t < b)
-        e = zmp[sel] - ref[sel]
-        return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else float("nan")
-
-    outside_s = _longest_outside(t, log["support_polygon_distance"])
-    robot = config.built_robot()
-    joints = robot.model.joint_names
+def _footsteps(plan: Any) -> dict[str, Any]:
+    """The plan walked as plain data: its footholds and timing."""
+    steps = plan.footsteps()
     out: dict[str, Any] = {
-        "robot": robot.name,
-        "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
-        "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)],
-        "zmp_error_max_m": [float(x) for x in abs_err.max(axis=0)],
-        "support_margin_min_m": float(np.nanmin(log["support_polygon_distance"])),
-        "com_error_rms_m": float(np.sqrt(np.mean(np.sum(com_err**2, axis=1)))),
-        "com_error_max_m": float(np.abs(com_err).max()),
-        "base_tilt_max_deg": float(np.degrees(np.max(log["tilt"]))),
-        "ham_max": float(np.abs(log["ham"]).max()),
-        "fell": log["fell_at"] is not None,
-        "fell_at_s": log["fell_at"],
-        "stop_reason": log["stop_reason"],
-        "outside_support_max_s": outside_s,
-        "simulated_s": simulated,
-        "planned_s": log["plan"].duration if "plan" in log else config.planned().duration,
-        "wall_s": log["wall_seconds"],
-        "real_time_factor": simulated / log["wall_seconds"] if log["wall_seconds"] > 0 else None,
-        "max_base_residual": log["max_base_residual"],
-        "effort_clamped_steps": {
-            j: int(c) for j, c in zip(joints, log["effort_clamped"], strict=True) if c > 0
-        },
-        "joint_limit_excess_rad": {
-            j: float(x) for j, x in zip(joints, log["limit_excess"], strict=True) if x > 1e-3
-        },
-        "seed": w.disturbance.seed,
-        "disturbance_period_s": w.disturbance.period if w.disturbance.amplitude else None,
+        "position": np.asarray(steps.position).tolist(),
+        "yaw": np.asarray(steps.yaw).tolist(),
+        "side": np.asarray(steps.side).tolist(),
+        "time": np.asarray(steps.time).tolist(),
+        "liftoff": [None if not math.isfinite(x) else x for x in np.asarray(steps.liftoff)],
+        "duration": float(plan.duration),
     }
-    if log.get("replans"):
-        out["replans"] = [{"time_s": r["time"], "reason": r["reason"]} for r in log["replans"]]
-    if w.push.force:
-        p = w.push
-        out["push"] = {
-            "force_n": p.force,
-            "window_s": [p.start, p.end],
-            "zmp_error_rms_before_m": rms_between(p.start - 0.5, p.start),
-            "zmp_error_rms_during_m": rms_between(p.start, p.end),
-            "zmp_error_rms_after_m": rms_between(p.end + 0.5, p.end + 1.5),
-        }
+    for key in ("double_support", "single_support", "end_duration", "start_duration",
+                "swing_height", "foot_length", "foot_width"):  # fmt: skip
+        if hasattr(plan, key):
+            out[key] = float(getattr(plan, key))
     return out
+
+
+class Walk:
+    """The result of a walk (:func:`run`): the log at the control period, the metrics, the plan
+    walked and the configuration.
+
+    Every channel of the log is an attribute, an array ``(N, *shape)`` named, shaped and
+    documented by :data:`CHANNELS` (the Rust log, ``walk/log.rs``): ``t (N,) [s]``,
+    ``q (N, nq)``, ``v (N, nv)``, ``tau (N, n_joints) [N·m]`` (applied), ``tau_commanded``,
+    ``zmp``, ``zmp_ref``, ``zmp_pattern``, ``zmp_planned (N, 2) [m]``, ``com``, ``com_ref
+    (N, 3) [m]``, ``ham``, ``ham_ref (N, 2)``, ``foot_wrench (N, 2, 6)``, ``foot_cop (N, 2, 3)``,
+    ``foot_wrench_planned``, ``foot_target (N, 2, 4)``, ``contact (N, 2)`` (bool),
+    ``external_force (N, 3) [N]``, ``support_polygon (N, V, 2)``, ``support_polygon_distance
+    (N,)``, ``tilt (N,) [rad]`` — ``Walk.describe()`` lists them. ``walk["zmp"]`` reads the
+    same (and the summary's keys). The summary: :attr:`dt`, :attr:`fell_at`,
+    :attr:`stop_reason`, :attr:`replans`, :attr:`timing`, ``effort_clamped`` and
+    ``limit_excess`` (n_joints,), ``max_base_residual``.
+    """
+
+    def __init__(
+        self,
+        channels: Mapping[str, Any],
+        summary: Mapping[str, Any],
+        *,
+        config: Config | None = None,
+        config_dict: Mapping[str, Any] | None = None,
+        plan: Any = None,
+        plan_dict: Mapping[str, Any] | None = None,
+        robot: Mapping[str, Any] | None = None,
+        extra: Mapping[str, Any] | None = None,
+        metrics: Mapping[str, Any] | None = None,
+    ) -> None:
+        self._channels = dict(channels)
+        self._summary = dict(summary)
+        self._config = config
+        self.config_dict: dict[str, Any] = dict(
+            config_dict
+            if config_dict is not None
+            else ({**config.to_dict(), "source": config.source} if config else {})
+        )
+        """The configuration as plain data (``Config.to_dict()`` and its ``source``)."""
+        self.plan = plan
+        """The plan walked (replans included; None for a walk loaded from a file, whose
+        footholds are :attr:`plan_dict`)."""
+        self.plan_dict: dict[str, Any] = dict(
+            plan_dict if plan_dict is not None else (_footsteps(plan) if plan is not None else {})
+        )
+        """The plan walked as plain data: footholds ``position (K, 2)``, ``yaw``, ``side``,
+        ``time``, ``liftoff`` and the timing."""
+        self.robot: dict[str, Any] = dict(robot or {})
+        """The robot's description: ``description`` (the resolved ``[robot]`` table),
+        ``urdf`` (the URDF's text), ``joint_names``, ``lower``/``upper``/``effort`` (n_joints,)."""
+        self.extra: dict[str, Any] = dict(extra or {})
+        """What the runner adds: ``prediction`` (passes, changes), ``pattern_ham_max``."""
+        self.metrics: dict[str, Any] = (
+            dict(metrics) if metrics is not None else self._metrics()
+        )
+        """The numbers of ``results.json`` (errors in m, angles in degrees; :meth:`_metrics`)."""
+
+    # -------------------------------------------------------------- access
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if name in self._channels:
+            return self._channels[name]
+        if name in self._summary:
+            return self._summary[name]
+        raise AttributeError(f"a Walk has no channel or summary {name!r}; channels: "
+                             f"{', '.join(self._channels)}")  # fmt: skip
+
+    def __getitem__(self, key: str) -> Any:
+        if key in self._channels:
+            return self._channels[key]
+        if key in self._summary:
+            return self._summary[key]
+        if key == "plan" and self.plan is not None:
+            return self.plan
+        if key == "settings":
+            return self.settings
+        raise KeyError(key)
+
+    def get(self, key: str, default: Any = None) -> Any:
+        """``self[key]``, or ``default`` when there is no such channel or summary."""
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._channels or key in self._summary or key in ("plan", "settings")
+
+    def keys(self) -> Iterator[str]:
+        """The channels' names, then the summary's."""
+        yield from self._channels
+        yield from self._summary
+
+    def __len__(self) -> int:
+        return len(self._channels["t"])
+
+    def __repr__(self) -> str:
+        fell = f"fell at {self.fell_at:.3f} s" if self.fell_at is not None else "no fall"
+        return (
+            f"Walk({self.metrics.get('robot', '?')!r}, {len(self)} steps, "
+            f"{1e3 * self.metrics.get('zmp_error_rms_m', math.nan):.2f} mm ZMP RMS, {fell})"
+        )
+
+    @property
+    def channels(self) -> dict[str, Any]:
+        """The log's channels: name → array (N, *shape)."""
+        return self._channels
+
+    @property
+    def config(self) -> Config:
+        """The configuration walked (rebuilt from :attr:`config_dict` for a loaded walk: its
+        robot's files must then exist)."""
+        if self._config is None:
+            from gzmp import config as configuration
+
+            data = {k: v for k, v in self.config_dict.items() if k != "source"}
+            self._config = configuration.from_dict(data, source=self.config_dict.get("source", "<walk>"))
+        return self._config
+
+    @property
+    def fell(self) -> bool:
+        """True when the walk ended in a fall."""
+        return self._summary.get("fell_at") is not None
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The configuration with the controller's settings in full (JSON-ready)."""
+        out = {k: v for k, v in self.config_dict.items() if k != "source"}
+        out["controller"] = {**controller_defaults(), **dict(out.get("controller", {}))}
+        return out
+
+    @staticmethod
+    def describe() -> str:
+        """The channels as a table: name, shape per step, unit, meaning."""
+        rows = [f"{'channel':<26} {'shape':<14} {'unit':<9} meaning"]
+        for name, c in CHANNELS.items():
+            shape = "(N" + "".join(f", {d}" for d in c["shape"]) + ")"
+            rows.append(f"{name:<26} {shape:<14} {c['unit']:<9} {c['doc']}")
+        return "\n".join(rows)
+
+    # -------------------------------------------------------------- metrics
+
+    def _metrics(self) -> dict[str, Any]:
+        """The numbers of one walk (errors in m, angles in degrees), computed once."""
+        c, s = self._channels, self._summary
+        t, zmp, ref = c["t"], c["zmp"], c["zmp_ref"]
+        ok = np.isfinite(zmp[:, 0])
+        err = zmp[ok] - ref[ok]
+        abs_err = np.abs(err)
+        com_err = c["com"][:, :2] - c["com_ref"][:, :2]
+        simulated = float(t[-1] + s["dt"]) if len(t) else 0.0
+        cfg = self.config_dict
+        walk = cfg.get("walk", {})
+        push, disturbance = walk.get("push", {}), walk.get("disturbance", {})
+
+        def rms_between(a: float, b: float) -> float:
+            sel = ok & (t >= a) & (t < b)
+            e = zmp[sel] - ref[sel]
+            return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else math.nan
+
+        joints = self.robot.get("joint_names") or [f"joint {i}" for i in range(len(s["effort_clamped"]))]
+        timing = dict(s.get("timing", {}))
+        wall = timing.get("total_s", math.nan)
+        nan = math.nan
+        out: dict[str, Any] = {
+            "robot": self.robot.get("name", cfg.get("robot", {}).get("urdf")),
+            "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))) if ok.any() else nan,
+            "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)] if ok.any() else [nan, nan],
+            "zmp_error_max_m": [float(x) for x in abs_err.max(axis=0)] if ok.any() else [nan, nan],
+            "support_margin_min_m": float(np.nanmin(c["support_polygon_distance"])) if ok.any() else nan,
+            "com_error_rms_m": float(np.sqrt(np.mean(np.sum(com_err**2, axis=1)))),
+            "com_error_max_m": float(np.abs(com_err).max()),
+            "base_tilt_max_deg": float(np.degrees(np.max(c["tilt"]))),
+            "ham_max": float(np.abs(c["ham"]).max()),
+            "fell": s["fell_at"] is not None,
+            "fell_at_s": s["fell_at"],
+            "stop_reason": s["stop_reason"],
+            "outside_support_max_s": _longest_outside(t, c["support_polygon_distance"]),
+            "simulated_s": simulated,
+            "planned_s": self.plan_dict.get("duration", nan),
+            "wall_s": wall,
+            "real_time_factor": simulated / wall if wall and wall > 0 else None,
+            "timing": timing,
+            "max_base_residual": s["max_base_residual"],
+            "effort_clamped_steps": {
+                j: int(n) for j, n in zip(joints, s["effort_clamped"], strict=True) if n > 0
+            },
+            "joint_limit_excess_rad": {
+                j: float(x) for j, x in zip(joints, s["limit_excess"], strict=True) if x > 1e-3
+            },
+            "seed": disturbance.get("seed"),
+            "disturbance_period_s": disturbance.get("period") if disturbance.get("amplitude") else None,
+        }  # fmt: skip
+        if "pattern_ham_max" in self.extra:
+            out["pattern_ham_max"] = self.extra["pattern_ham_max"]
+        if self.extra.get("prediction"):
+            out["prediction"] = self.extra["prediction"]
+        if s.get("replans"):
+            out["replans"] = [{"time_s": r["time"], "reason": r["reason"]} for r in s["replans"]]
+        if push.get("force"):
+            a, b = push["start"], push["end"]
+            out["push"] = {
+                "force_n": push["force"],
+                "window_s": [a, b],
+                "zmp_error_rms_before_m": rms_between(a - 0.5, a),
+                "zmp_error_rms_during_m": rms_between(a, b),
+                "zmp_error_rms_after_m": rms_between(b + 0.5, b + 1.5),
+            }
+        return out
+
+    # -------------------------------------------------------------- files
+
+    def save(self, path: str | os.PathLike[str]) -> pathlib.Path:
+        """Writes the walk as ``.npz``, loadable with plain numpy: every channel by name, the
+        summary (``walk_json``: dt, fell_at, stop_reason, replans, timing, metrics, effort clamps,
+        limit excess), ``config_json`` (the configuration), ``robot_json`` (the robot's
+        description, its joints' names and limits) and ``robot_urdf`` (the URDF's text, so the
+        log replays alone), ``plan_json`` (the footholds walked); and, as gzmp 0.1 wrote them,
+        ``footstep_position``/``_yaw``/``_side``/``_time``, ``replan_time``, ``fell_at``,
+        ``settings_json``. Returns the path written."""
+        path = pathlib.Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        arrays: dict[str, Any] = {k: np.asarray(v) for k, v in self._channels.items()}
+        summary = {
+            k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
+            for k, v in self._summary.items()
+        }
+        arrays["walk_json"] = np.asarray(json.dumps(
+            {"format": FORMAT_VERSION, **summary, "metrics": self.metrics, "extra": self.extra}
+        ))  # fmt: skip
+        arrays["config_json"] = np.asarray(json.dumps(self.config_dict))
+        robot = {k: v for k, v in self.robot.items() if k != "urdf"}
+        arrays["robot_json"] = np.asarray(json.dumps(robot))
+        arrays["robot_urdf"] = np.asarray(self.robot.get("urdf", ""))
+        arrays["plan_json"] = np.asarray(json.dumps(self.plan_dict))
+        arrays["settings_json"] = np.asarray(json.dumps(self.settings))
+        fell_at = self._summary.get("fell_at")
+        arrays["fell_at"] = np.asarray(np.nan if fell_at is None else fell_at)
+        p = self.plan_dict
+        if p:
+            arrays["footstep_position"] = np.asarray(p["position"], dtype=float).reshape(-1, 2)
+            arrays["footstep_yaw"] = np.asarray(p["yaw"], dtype=float)
+            arrays["footstep_side"] = np.asarray(p["side"], dtype=np.int64)
+            arrays["footstep_time"] = np.asarray(p["time"], dtype=float)
+        arrays["replan_time"] = np.array([r["time"] for r in self._summary.get("replans", [])],
+                                         dtype=float)  # fmt: skip
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Walk:
+        """A walk written by :meth:`save` (no simulation, no robot files needed)."""
+        path = pathlib.Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                files = dict(d.items())
+        except (OSError, ValueError) as e:
+            raise InvalidArgumentError(f"{path}: not a walk log (.npz): {e}") from None
+        if "walk_json" not in files:
+            raise InvalidArgumentError(
+                f"{path}: a log of gzmp 0.1 (no walk_json): re-run the walk to write a Walk"
+            )
+        summary = json.loads(str(files["walk_json"]))
+        metrics, extra = summary.pop("metrics", None), summary.pop("extra", {})
+        summary.pop("format", None)
+        for key in ("effort_clamped", "limit_excess"):
+            summary[key] = np.asarray(summary.get(key, []), dtype=float)
+        channels = {name: files[name] for name in CHANNELS if name in files}
+        robot = json.loads(str(files.get("robot_json", "{}")))
+        robot["urdf"] = str(files.get("robot_urdf", ""))
+        return cls(
+            channels,
+            summary,
+            config_dict=json.loads(str(files.get("config_json", "{}"))),
+            plan_dict=json.loads(str(files.get("plan_json", "{}"))),
+            robot=robot,
+            extra=extra,
+            metrics=metrics,
+        )
+
+
+def _robot_info(config: Config) -> dict[str, Any]:
+    """The robot's description for a walk's file: the resolved ``[robot]`` table, its URDF's
+    text, the joints' names and limits."""
+    robot = config.built_robot()
+    model = robot.model
+    info: dict[str, Any] = {
+        "name": robot.name,
+        "description": config.robot.to_dict(),
+        "joint_names": list(model.joint_names),
+        "sole_frames": list(robot.sole_frames),
+        "sole_size": list(robot.sole_size),
+        "base": robot.base_link,
+        "mass": robot.mass,
+    }
+    for key in ("lower", "upper", "effort"):
+        values = getattr(model, f"joint_{key}", None)
+        if values is not None:
+            info[key] = [float(x) for x in np.asarray(values)]
+    try:
+        info["urdf_path"] = str(config.robot.urdf_path())
+        info["urdf"] = pathlib.Path(info["urdf_path"]).read_text(encoding="utf-8")
+    except (OSError, InvalidArgumentError):
+        info["urdf"] = ""
+    return info
+
+
+# ---------------------------------------------------------------------- the one runner
+
+
+def _progress(enabled: bool | None, name: str) -> tuple[Any, Callable[[int, int], bool] | None]:
+    from gzmp.progress import ProgressBar
+
+    bar = ProgressBar(name, enabled=enabled)
+    if not bar.enabled:
+        return bar, None
+
+    def report(done: int, total: int) -> bool:
+        bar.update(done, total)
+        return True
+
+    return bar, report
+
+
+def run(
+    config: Config,
+    *,
+    progress: bool | None = False,
+    replan: Callable[..., Any] | None = None,
+    raise_on_fall: bool = False,
+) -> Walk:
+    """Walks ``config`` (:func:`gzmp.config.load`, :func:`gzmp.experiments.configuration`) in
+    closed loop in gzmp's simulator: its :class:`gzmp.Walker` (:func:`walker_parts`) and
+    :func:`simulator`, the Rust loop (``gzmp._gzmp.run_walk``); returns the :class:`Walk`.
+
+    A fall ends the walk (``walk.fell``, ``walk.metrics["fell_at_s"]``, ``["stop_reason"]``), or
+    is raised as :class:`gzmp.errors.RobotFellError` with ``raise_on_fall``. The walk replans
+    (:class:`gzmp.replanning.Replanner`: footstep placement in Python, the new tail's momentum
+    predicted by the Walker in Rust) at the times of ``[plan] replan``, whenever
+    ``replan(state, replanner)`` returns a target ``(x, y, yaw)`` or footholds ``(M, 3)``, and
+    with ``[walk] stepping`` to catch pushes. ``progress``: a bar on stderr (None: when stderr is
+    a terminal)."""
+    from gzmp.replanning import Replanner, Stepping
+
+    cfg = config.experiment()
+    replanning = _replans(cfg) or replan is not None
+    parts = walker_parts(cfg, replannable=replanning)
+    walker = Walker.from_arrays(
+        parts["robot"], parts["generator"], parts["zmp_ref"], parts["left"], parts["right"],
+        parts["com_height"], dt=parts["dt"], controller=parts["controller"],
+        settings=parts["settings"], plan=parts["plan"],
+    )  # fmt: skip
+    sim = simulator(cfg)
+    replanner = None
+    if replanning:
+        replanner = Replanner(
+            parts["robot"], parts["plan"], parts["generator"], cfg.walk.sim_dt,
+            cfg.step_limits(), schedule=[(e["at"], e["target"]) for e in cfg.plan.replan],
+            callback=replan, stepping=Stepping() if cfg.walk.stepping else None,
+        )  # fmt: skip
+    bar, report = _progress(progress, cfg.name)
+    try:
+        log = run_walk(walker, sim, progress=report, replan=replanner)
+    finally:
+        bar.close()
+    plan = replanner.plan if replanner is not None else parts["plan"]
+    summary = {k: v for k, v in log.items() if k != "channels"}
+    if replanner is not None:
+        for event, made in zip(summary["replans"], replanner.events, strict=True):
+            event["target"], event["footholds"] = made["target"], made["footholds"]
+    known = walker.known_momentum
+    gen = parts["generator"]
+    offset = None if known is None else known["zmp_offset"]
+    pattern = gen.run(parts["zmp_ref"], zmp_offset=offset)  # the open-loop pattern planned
+    extra: dict[str, Any] = {"pattern_ham_max": float(np.abs(pattern.ham).max())}
+    prediction = walker.prediction
+    if prediction["passes"]:
+        extra["prediction"] = {
+            "passes": prediction["passes"],
+            "offset_changes_m": prediction["changes"][1:],
+            "seconds": walker.timing["prediction_s"],
+        }
+    walk = Walk(
+        log["channels"], summary, config=cfg, plan=plan, robot=_robot_info(cfg), extra=extra
+    )
+    if raise_on_fall and walk.fell:
+        raise RobotFellError(walk.metrics["fell_at_s"], walk.metrics["stop_reason"], walk,
+                             walk.metrics)  # fmt: skip
+    return walk

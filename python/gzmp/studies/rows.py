@@ -60,7 +60,7 @@ def evaluate(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str,
     rid = run_id(overrides)
     try:
         cfg = config.from_dict(with_overrides(base, overrides), source=f"sweep run {rid}")
-        _, m = walking.run_experiment(cfg.experiment())  # the log is dropped here
+        m = walking.run(cfg.experiment()).metrics  # the log is dropped here
     except GzmpError as e:
         return error_row(overrides, f"{type(e).__name__}: {e}", time.perf_counter() - t0)
     return {

@@ -262,9 +262,24 @@ pub struct Targets {
     pub feet: [FootTarget; 2],
 }
 
+/// The tracking errors of one tick, target − measured, world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TaskErrors {
+    /// COM position [m].
+    pub com: V3,
+    /// HAM about the COM (x, y) [kg·m²/s].
+    pub ham: [f64; 2],
+    /// Base orientation, as a rotation vector log(R_d Rᵀ) [rad].
+    pub base: V3,
+    /// Each sole's pose (left, right): position [m], rotation vector [rad]; zero in stance.
+    pub feet: [[f64; 6]; 2],
+}
+
 /// What one tick computed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutput {
+    /// The tracking errors.
+    pub errors: TaskErrors,
     /// Joint torques (nv − 6) [N·m].
     pub tau: Vec<f64>,
     /// The accelerations v̇ (nv) the torques realise.
@@ -301,6 +316,7 @@ struct JointLimit {
 }
 
 /// The controller: settings, its own dynamics workspace and the integral states.
+#[derive(Clone)]
 pub struct Controller {
     model: Model,
     settings: ControllerSettings,
@@ -375,6 +391,7 @@ impl Controller {
             .filter(|l| (l.low..=l.high).contains(&robot.posture[l.idx_q]))
             .collect();
         let output = ControlOutput {
+            errors: TaskErrors::default(),
             tau: vec![0.0; nv - 6],
             acceleration: vec![0.0; nv],
             wrenches: [Force::zero(); 2],
@@ -575,10 +592,12 @@ impl Controller {
         // Base orientation: the angular rows of its frame Jacobian.
         let (rot_d, omega_d, omega_dot_d) = targets.base;
         let (base_now, base_velocity, base_bias) = &now.base;
+        let base_error = log3(&(rot_d * base_now.rot.transpose()));
         let base_acc = omega_dot_d
             + (omega_d - base_velocity.ang) * s.base.kv
-            + log3(&(rot_d * base_now.rot.transpose())) * s.base.kp
+            + base_error * s.base.kp
             - base_bias.ang;
+        let mut foot_errors = [[0.0; 6]; 2];
         kkt.add_task(
             &self.base_jacobian[3 * nv..6 * nv],
             &[base_acc.x, base_acc.y, base_acc.z],
@@ -593,6 +612,7 @@ impl Controller {
             let (x, vel, bias) = &now.feet[i];
             let dp = foot.placement.trans - x.trans;
             let dr = log3(&(foot.placement.rot * x.rot.transpose()));
+            foot_errors[i] = [dp.x, dp.y, dp.z, dr.x, dr.y, dr.z];
             let lin = foot.acceleration.lin
                 + (foot.velocity.lin - vel.lin) * s.swing.kv
                 + dp * s.swing.kp
@@ -637,6 +657,13 @@ impl Controller {
         for c in 0..nv {
             kkt.add_diagonal(c, 0.0, s.regularization);
         }
+        let [h_d, _] = targets.ham;
+        self.output.errors = TaskErrors {
+            com: e,
+            ham: [h_d[0] - now.ham[0], h_d[1] - now.ham[1]],
+            base: base_error,
+            feet: foot_errors,
+        };
         (e, ham_error)
     }
 

@@ -37,6 +37,13 @@ pub struct Kkt {
     buffer: MemBuffer,
 }
 
+impl Clone for Kkt {
+    /// A fresh workspace of the same size (its contents are scratch between ticks).
+    fn clone(&self) -> Self {
+        Self::new(self.nv)
+    }
+}
+
 impl Kkt {
     /// A workspace for `nv` unknowns.
     pub fn new(nv: usize) -> Self {

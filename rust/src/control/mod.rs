@@ -15,7 +15,7 @@ pub mod stance;
 pub mod wrench;
 
 pub use controller::{
-    ControlOutput, Controller, ControllerSettings, FootTarget, Targets, TaskGains,
+    ControlOutput, Controller, ControllerSettings, FootTarget, Targets, TaskErrors, TaskGains,
 };
-pub use prediction::{predict_momentum, MomentumPrediction};
+pub use prediction::{predict_momentum, settle, MomentumPrediction, PredictionSettings};
 pub use stance::{PlanPose, StanceSolver, StanceTasks};

@@ -13,9 +13,10 @@ use super::stance::{posture_guess, PlanPose, StanceSolver, StanceTasks};
 use crate::dynamics::centroidal::centroidal_map;
 use crate::dynamics::configuration::{checked_configuration, difference};
 use crate::dynamics::Data;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::invalid;
 use crate::pattern::models::ham_rate_zmp_shift;
+use crate::pattern::Generator;
 use crate::robot::Robot;
 
 /// Newton tolerance of the stance solves [m or rad].
@@ -166,4 +167,272 @@ pub fn predict_momentum(
         iterations,
         max_residual,
     })
+}
+
+/// Settings of the prediction ↔ pattern fixed point ([`settle`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PredictionSettings {
+    /// The fixed point has settled when the ZMP offset changes by less than this between two
+    /// passes [m].
+    pub tolerance: f64,
+    /// Most predictions made before giving up ([`Error::NotConverged`]).
+    pub max_passes: usize,
+    /// A replan's prediction starts this long before the replan, on the path already walked,
+    /// so that the stance solver of a robot with joints beyond the 18 the plan fixes has
+    /// settled its null space by the replan [s].
+    pub lead_in: f64,
+    /// A replan's predicted momentum replaces the old one over this time, with a min-jerk
+    /// weight [s]: the new prediction steps where the pattern's preview changed, and a heavy
+    /// robot's general pattern answered a centimetre step of the offset with a 25 cm ZMP
+    /// excursion (Talos).
+    pub blend: f64,
+}
+
+impl Default for PredictionSettings {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-4,
+            max_passes: 10,
+            lead_in: 0.5,
+            blend: 0.1,
+        }
+    }
+}
+
+impl PredictionSettings {
+    /// Checks the numbers; the message names the setting.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(invalid!(
+                "prediction_tolerance must be positive [m], got {}",
+                self.tolerance
+            ));
+        }
+        if self.max_passes == 0 {
+            return Err(invalid!("prediction_passes must be ≥ 1, got 0"));
+        }
+        for (name, x) in [
+            ("prediction lead_in", self.lead_in),
+            ("prediction blend", self.blend),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(invalid!("{name} must be finite and ≥ 0 [s], got {x}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where the pattern of a fixed point starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PatternStart<'a> {
+    /// At rest over the first reference, error sum 0: the walk's start (the batch run).
+    AtRest,
+    /// From a generator state: X and the error sum (a replan mid-walk).
+    State {
+        /// Pattern state X, (nx,).
+        state: &'a [f64],
+        /// Error sum [m].
+        error_sum: [f64; 2],
+    },
+}
+
+/// The momentum a replanned tail blends from: the known offset, HAM and HAM rate the walk
+/// previewed for the same samples, (M, 2) each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prior<'a> {
+    /// Known ZMP offset [m].
+    pub zmp_offset: &'a [[f64; 2]],
+    /// Known HAM [kg·m²/s].
+    pub ham: &'a [[f64; 2]],
+    /// Its rate [N·m].
+    pub ham_rate: &'a [[f64; 2]],
+}
+
+/// The settled fixed point over M generator samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settled {
+    /// Known ZMP offset d = S Ḣ / (M g), (M, 2) [m].
+    pub zmp_offset: Vec<[f64; 2]>,
+    /// Known HAM of the legs, (M, 2) [kg·m²/s].
+    pub ham: Vec<[f64; 2]>,
+    /// Its rate, (M, 2) [N·m].
+    pub ham_rate: Vec<[f64; 2]>,
+    /// The stance configurations, (M, nq).
+    pub q: Vec<f64>,
+    /// The pattern's COM (x, y) for the final offset, (M, 2) [m].
+    pub com: Vec<[f64; 2]>,
+    /// Predictions made.
+    pub passes: usize,
+    /// max |Δd| between consecutive offsets [m], one per pass (the first against the starting
+    /// offset: zero at the walk's start, the prior's for a replan).
+    pub changes: Vec<f64>,
+}
+
+/// The pattern's COM (x, y) over `zmp_ref` with known offset `offset`, from `start`.
+fn pattern_com(
+    generator: &Generator,
+    start: PatternStart<'_>,
+    zmp_ref: &[[f64; 2]],
+    offset: Option<&[[f64; 2]]>,
+) -> Result<Vec<[f64; 2]>> {
+    match start {
+        PatternStart::AtRest => {
+            let traj = generator.run(zmp_ref, offset)?;
+            let com = traj.state_block(0);
+            Ok(com.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
+        }
+        PatternStart::State { state, error_sum } => {
+            let mut gen = generator.clone();
+            let online = gen.online_mut();
+            online.reset(Some(state), error_sum, true)?;
+            online.push(zmp_ref, offset)?;
+            let com_block = gen.gains().layout.com;
+            (0..zmp_ref.len())
+                .map(|_| {
+                    let s = gen.step(None)?;
+                    let [a, b] = crate::pattern::layout::StateLayout::pair(com_block);
+                    Ok([s.state[a], s.state[b]])
+                })
+                .collect()
+        }
+    }
+}
+
+/// The min-jerk weight 0 → 1 over `span` samples (1 from `span` on; all 1 for `span` = 0).
+fn blend_weight(k: usize, span: f64) -> f64 {
+    if span <= 0.0 {
+        return 1.0;
+    }
+    let tau = (k as f64 / span).clamp(0.0, 1.0);
+    tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+}
+
+fn rows(flat: &[f64], width: usize, col: usize, from: usize) -> Vec<[f64; 2]> {
+    flat.chunks_exact(width)
+        .skip(from)
+        .map(|r| [r[col], r[col + 1]])
+        .collect()
+}
+
+/// The prediction ↔ pattern fixed point: the pattern of `generator` over `zmp_ref` (M
+/// samples, period Δt of the generator) from `start` gives the COM path; the stance
+/// kinematics along `poses` with that COM ([`predict_momentum`]) gives the legs' momentum and
+/// its ZMP offset; the offset changes the pattern — iterated until the offset moves by less
+/// than `settings.tolerance`.
+///
+/// `poses` has `lead + M` samples: the first `lead` are the path already walked (their COM is
+/// used as given; the stance solver settles over them), the last M get the pattern's COM
+/// (x, y; their height as given). `prior` (a replan): the momentum previewed so far for these
+/// M samples, which the new one replaces over `settings.blend` with a min-jerk weight, and the
+/// starting offset of the iteration. `q_guess`: the first solve's start (nq); each pass after
+/// the first starts every sample from its previous solution.
+///
+/// Errors: an unreachable sample ([`Error::InvalidArgument`], from the stance solver); no
+/// settling within `settings.max_passes` ([`Error::NotConverged`], worded as a divergence when
+/// the offset's changes grow).
+#[allow(clippy::too_many_arguments)]
+pub fn settle(
+    robot: &Robot,
+    generator: &Generator,
+    start: PatternStart<'_>,
+    zmp_ref: &[[f64; 2]],
+    poses: &[PlanPose],
+    lead: usize,
+    prior: Option<Prior<'_>>,
+    q_guess: Option<&[f64]>,
+    settings: &PredictionSettings,
+) -> Result<Settled> {
+    settings.validate()?;
+    let m = zmp_ref.len();
+    if poses.len() != lead + m {
+        return Err(invalid!(
+            "the prediction needs {} poses (lead {lead} + {m} samples), got {}",
+            lead + m,
+            poses.len()
+        ));
+    }
+    if let Some(p) = &prior {
+        if [p.zmp_offset.len(), p.ham.len(), p.ham_rate.len()] != [m; 3] {
+            return Err(invalid!(
+                "the prior momentum must have {m} samples (as zmp_ref)"
+            ));
+        }
+    }
+    let dt = generator.gains().config.dt;
+    let nq = robot.model.nq;
+    let blend = settings.blend / dt;
+    let mut offset: Option<Vec<[f64; 2]>> = prior.map(|p| p.zmp_offset.to_vec());
+    let mut com = pattern_com(generator, start, zmp_ref, offset.as_deref())?;
+    let mut path = poses.to_vec();
+    let mut guess: Option<Vec<f64>> = q_guess.map(<[f64]>::to_vec);
+    let mut changes = Vec::new();
+    for pass in 1..=settings.max_passes {
+        for (pose, c) in path[lead..].iter_mut().zip(&com) {
+            pose.com.x = c[0];
+            pose.com.y = c[1];
+        }
+        let full = predict_momentum(robot, &path, dt, guess.as_deref())?;
+        let mut new_offset = rows(&full.zmp_offset, 2, 0, lead);
+        let mut ham = rows(&full.h, 6, 3, lead);
+        let mut ham_rate = rows(&full.h_rate, 6, 3, lead);
+        if let Some(p) = &prior {
+            for k in 0..m {
+                let w = blend_weight(k, blend);
+                for a in 0..2 {
+                    new_offset[k][a] = p.zmp_offset[k][a] + w * (new_offset[k][a] - p.zmp_offset[k][a]);
+                    ham[k][a] = p.ham[k][a] + w * (ham[k][a] - p.ham[k][a]);
+                    ham_rate[k][a] = p.ham_rate[k][a] + w * (ham_rate[k][a] - p.ham_rate[k][a]);
+                }
+            }
+        }
+        let change = new_offset
+            .iter()
+            .zip(offset.iter().flatten().chain(std::iter::repeat(&[0.0; 2])))
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0_f64, f64::max);
+        changes.push(change);
+        com = pattern_com(generator, start, zmp_ref, Some(&new_offset))?;
+        // From rest the first change is against no offset at all: it says nothing yet.
+        let judged = pass > 1 || prior.is_some();
+        if judged && change < settings.tolerance {
+            return Ok(Settled {
+                zmp_offset: new_offset,
+                ham,
+                ham_rate,
+                q: full.q[lead * nq..].to_vec(),
+                com,
+                passes: pass,
+                changes,
+            });
+        }
+        offset = Some(new_offset);
+        guess = Some(full.q);
+    }
+    Err(not_settled(&changes, settings))
+}
+
+/// The error of a fixed point that did not settle: a divergence when the offset's last
+/// changes grew, else too few passes.
+fn not_settled(changes: &[f64], settings: &PredictionSettings) -> Error {
+    let n = changes.len();
+    let growing = n >= 3 && changes[n - 1] > changes[n - 2] && changes[n - 2] > changes[n - 3];
+    let list: Vec<String> = changes.iter().map(|c| format!("{c:.1e}")).collect();
+    if growing || changes.last().is_some_and(|c| !c.is_finite() || *c > 1.0) {
+        invalid!(
+            "the momentum prediction diverges: the ZMP offset changed by [{}] m over {n} passes \
+             (growing): the pattern and the legs' momentum push each other further each pass; \
+             the plan is too fast or too long-stepped for this robot at this COM height \
+             (lengthen [plan] single_support, shorten [plan] stride, or lower \
+             [generator] com_height)",
+            list.join(", ")
+        )
+    } else {
+        Error::NotConverged {
+            what: "the momentum prediction (ZMP offset changes per pass; raise [walk] \
+                   prediction_passes or prediction_tolerance)",
+            iterations: settings.max_passes,
+            change: changes.last().copied().unwrap_or(f64::NAN),
+        }
+    }
 }

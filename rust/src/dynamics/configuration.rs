@@ -15,8 +15,8 @@ use crate::invalid;
 /// Tolerance of the unit-norm rule.
 pub const UNIT_NORM_TOLERANCE: f64 = 1e-6;
 
-/// Checks `q` (finite, unit quaternions and cos/sin pairs) and returns it normalized.
-pub fn checked_configuration(model: &Model, q: &[f64], name: &str) -> Result<Vec<f64>> {
+/// Checks `q` (finite, unit quaternions and cos/sin pairs) without allocating.
+pub fn validate_configuration(model: &Model, q: &[f64], name: &str) -> Result<()> {
     if q.len() != model.nq {
         return Err(invalid!(
             "{name} must have nq = {} entries, got {}",
@@ -27,14 +27,13 @@ pub fn checked_configuration(model: &Model, q: &[f64], name: &str) -> Result<Vec
     if let Some(i) = q.iter().position(|x| !x.is_finite()) {
         return Err(invalid!("{name}[{i}] = {} is not finite", q[i]));
     }
-    let mut out = q.to_vec();
     for b in &model.bodies {
         let (range, what) = match b.kind {
             JointKind::FreeFlyer => (b.idx_q + 3..b.idx_q + 7, "quaternion"),
             JointKind::RevoluteUnbounded { .. } => (b.idx_q..b.idx_q + 2, "(cos, sin) pair"),
             _ => continue,
         };
-        let norm = out[range.clone()].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let norm = q[range.clone()].iter().map(|x| x * x).sum::<f64>().sqrt();
         if (norm - 1.0).abs() > UNIT_NORM_TOLERANCE {
             return Err(invalid!(
                 "{name}: the {what} of joint {:?} (q[{}..{}]) has norm {norm:.9}, not 1 (within {UNIT_NORM_TOLERANCE:e})",
@@ -43,6 +42,21 @@ pub fn checked_configuration(model: &Model, q: &[f64], name: &str) -> Result<Vec
                 range.end
             ));
         }
+    }
+    Ok(())
+}
+
+/// Checks `q` (finite, unit quaternions and cos/sin pairs) and returns it normalized.
+pub fn checked_configuration(model: &Model, q: &[f64], name: &str) -> Result<Vec<f64>> {
+    validate_configuration(model, q, name)?;
+    let mut out = q.to_vec();
+    for b in &model.bodies {
+        let range = match b.kind {
+            JointKind::FreeFlyer => b.idx_q + 3..b.idx_q + 7,
+            JointKind::RevoluteUnbounded { .. } => b.idx_q..b.idx_q + 2,
+            _ => continue,
+        };
+        let norm = out[range.clone()].iter().map(|x| x * x).sum::<f64>().sqrt();
         for x in &mut out[range] {
             *x /= norm;
         }

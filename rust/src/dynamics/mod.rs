@@ -25,6 +25,9 @@ pub mod rnea;
 pub mod spatial;
 pub mod urdf;
 
+/// Standard gravity [m/s²]: every default gravity of gzmp (models, generators, simulators).
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
 pub use data::Data;
 pub use kinematics::Reference;
 pub use model::{Body, Frame, JointKind, Model};

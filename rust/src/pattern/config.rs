@@ -9,6 +9,9 @@ use super::layout::{StateLayout, GENERAL, TABLE_CART};
 /// useful preview; the bound keeps a typo such as 10⁹ from allocating gigabytes.
 pub const MAX_PREVIEW_STEPS: usize = 100_000;
 
+/// Preview horizon of the defaults [s]: two 1 s walking steps, the paper's choice.
+pub const DEFAULT_PREVIEW_TIME: f64 = 2.0;
+
 /// Which pattern model drives the generator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ModelKind {
@@ -86,21 +89,23 @@ pub struct GeneratorConfig {
 }
 
 impl GeneratorConfig {
-    /// The paper's settings for `model` and a robot of `mass` [kg]: Δt = 5 ms, Q_e = I,
-    /// R = 10⁻⁶ I, λ_H = 10, z_c = 0.3 m, g = 9.81 m/s², two 1 s steps of preview (N_L = 400).
+    /// The paper's settings for `model` and a robot of `mass` [kg], gzmp's defaults: Δt = 5 ms,
+    /// Q_e = I, R = 10⁻⁶ I, λ_H = 10, z_c = 0.3 m, g = 9.81 m/s², a preview of
+    /// [`DEFAULT_PREVIEW_TIME`] (N_L = 400).
     pub fn paper(model: ModelKind, mass: f64) -> Self {
         let nu = model.nu();
         let mut r = vec![0.0; nu * nu];
         for i in 0..nu {
             r[i * nu + i] = 1e-6;
         }
+        let dt = 0.005;
         Self {
             model,
-            dt: 0.005,
+            dt,
             com_height: 0.3,
-            gravity: 9.81,
+            gravity: crate::dynamics::STANDARD_GRAVITY,
             mass,
-            preview_steps: Some(400),
+            preview_steps: Some((DEFAULT_PREVIEW_TIME / dt).round() as usize),
             q_e: [1.0, 0.0, 0.0, 1.0],
             q_x: None,
             lambda_h: 10.0,

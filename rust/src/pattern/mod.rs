@@ -27,7 +27,7 @@ pub mod servo;
 #[cfg(test)]
 mod testing;
 
-pub use config::{GeneratorConfig, ModelKind, MAX_PREVIEW_STEPS};
+pub use config::{GeneratorConfig, ModelKind, DEFAULT_PREVIEW_TIME, MAX_PREVIEW_STEPS};
 pub use gains::PreviewGains;
 pub use generator::{
     preview_sums, preview_sums_direct, run, run_portable, Generator, OnlineState, PatternPoint,

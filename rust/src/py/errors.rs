@@ -36,6 +36,25 @@ pub fn to_py(py: Python<'_>, err: Error) -> PyErr {
     }
 }
 
+/// An `InternalError` with `message` (a bug in gzmp).
+pub fn raise_internal(py: Python<'_>, message: String) -> PyErr {
+    raise(py, "InternalError", message, false)
+}
+
+/// The `ConcurrentUseError` of a stateful object (`what`) called from a second thread while a
+/// first is inside one of its methods.
+pub fn in_use(py: Python<'_>, what: &str) -> PyErr {
+    raise(
+        py,
+        "ConcurrentUseError",
+        format!(
+            "this {what} is in use by another thread: its calls change its state and cannot \
+             interleave; give each thread its own (copy())"
+        ),
+        false,
+    )
+}
+
 /// An `InvalidArgumentError` with `message`.
 pub fn invalid(py: Python<'_>, message: String) -> PyErr {
     raise(py, "InvalidArgumentError", message, true)

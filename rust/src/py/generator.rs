@@ -192,21 +192,22 @@ impl PyGenerator {
 #[pymethods]
 impl PyGenerator {
     #[new]
-    #[pyo3(signature = (model = "general", *, dt = 0.005, com_height = 0.3,
+    #[pyo3(signature = (model = "general", *, dt = None, com_height = None,
                         preview_steps = PreviewArg::Omitted,
-                        q_e = None, r = None, gravity = 9.81, mass = None, lambda_h = 10.0, q_x = None))]
+                        q_e = None, r = None, gravity = None, mass = None, lambda_h = None,
+                        q_x = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         model: &str,
-        dt: f64,
-        com_height: f64,
+        dt: Option<f64>,
+        com_height: Option<f64>,
         preview_steps: PreviewArg<'_>,
         q_e: Option<&Bound<'_, PyAny>>,
         r: Option<&Bound<'_, PyAny>>,
-        gravity: f64,
+        gravity: Option<f64>,
         mass: Option<f64>,
-        lambda_h: f64,
+        lambda_h: Option<f64>,
         q_x: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let kind = guarded(py, || ModelKind::parse(model))?;
@@ -222,17 +223,19 @@ impl PyGenerator {
                 ))
             }
         };
+        // Unset settings: the defaults of `GeneratorConfig::paper` (gzmp.defaults()["generator"]).
         let mut config = GeneratorConfig::paper(kind, mass);
-        config.dt = dt;
-        config.com_height = com_height;
-        config.gravity = gravity;
-        config.lambda_h = lambda_h;
+        config.dt = dt.unwrap_or(config.dt);
+        config.com_height = com_height.unwrap_or(config.com_height);
+        config.gravity = gravity.unwrap_or(config.gravity);
+        config.lambda_h = lambda_h.unwrap_or(config.lambda_h);
+        let dt = config.dt;
         config.preview_steps = match preview_steps {
             PreviewArg::Value(n) => Some(to_count(py, &n, "preview_steps")?),
             PreviewArg::Infinite => None,
-            // Two 1 s walking steps of preview, the paper's choice.
+            // The default horizon, two 1 s walking steps (the paper's choice).
             PreviewArg::Omitted if dt.is_finite() && dt > 0.0 => {
-                let steps = (2.0 / dt).round().max(1.0);
+                let steps = (crate::pattern::DEFAULT_PREVIEW_TIME / dt).round().max(1.0);
                 if steps > crate::pattern::MAX_PREVIEW_STEPS as f64 {
                     return Err(invalid(
                         py,

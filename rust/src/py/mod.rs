@@ -2,6 +2,7 @@
 //! math lives in the Rust modules it calls.
 
 mod arrays;
+mod controller;
 mod errors;
 mod generator;
 mod model;
@@ -10,6 +11,7 @@ mod robot;
 mod simulator;
 mod trajectory;
 mod walk;
+mod walker;
 
 use pyo3::prelude::*;
 
@@ -27,7 +29,14 @@ fn _gzmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(robot::py_resolve_path, m)?)?;
     m.add_class::<simulator::PySimulator>()?;
     m.add_function(wrap_pyfunction!(prediction::py_predict_momentum, m)?)?;
-    m.add_function(wrap_pyfunction!(walk::py_walk, m)?)?;
+    m.add_class::<controller::PyController>()?;
+    m.add_class::<controller::PyTargets>()?;
+    m.add_class::<controller::PyFootTarget>()?;
+    m.add_class::<controller::PyControlOutput>()?;
+    m.add_class::<walker::PyWalker>()?;
+    m.add_function(wrap_pyfunction!(walk::py_run_walk, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::py_walk_channels, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::py_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_controller_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(walk::py_support_polygon, m)?)?;
     m.add_function(wrap_pyfunction!(errors::py_panic_for_tests, m)?)?;

@@ -218,7 +218,7 @@ fn reference(py: Python<'_>, name: &str) -> PyResult<Reference> {
 
 fn gravity_vector(py: Python<'_>, g: Option<&Bound<'_, PyAny>>) -> PyResult<V3> {
     match g.filter(|o| !o.is_none()) {
-        None => Ok(V3::new(0.0, 0.0, -9.81)),
+        None => Ok(V3::new(0.0, 0.0, -crate::dynamics::STANDARD_GRAVITY)),
         Some(obj) => {
             let g = to_vector(py, obj, "gravity", 3)?;
             Ok(V3::new(g[0], g[1], g[2]))

@@ -272,27 +272,36 @@ impl PySimulator {
     /// `armature`: rotor inertia per joint (scalar or (n_joints,)). `effort_limit`: "clamp",
     /// "error" or "ignore" (torques beyond the URDF effort limits).
     #[new]
-    #[pyo3(signature = (model, *, dt = 1e-3, iterations = 4, friction = 1.0, restitution = 0.0,
-                        contact_frequency = 30.0, contact_damping_ratio = 10.0, gravity = None,
-                        feet = None, collisions = "all", armature = None, effort_limit = "clamp",
-                        ground = true))]
+    #[pyo3(signature = (model, *, dt = None, iterations = None, friction = None,
+                        restitution = None, contact_frequency = None,
+                        contact_damping_ratio = None, gravity = None, feet = None,
+                        collisions = None, armature = None, effort_limit = None, ground = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         model: &PyModel,
-        dt: f64,
-        iterations: usize,
-        friction: f64,
-        restitution: f64,
-        contact_frequency: f64,
-        contact_damping_ratio: f64,
+        dt: Option<f64>,
+        iterations: Option<usize>,
+        friction: Option<f64>,
+        restitution: Option<f64>,
+        contact_frequency: Option<f64>,
+        contact_damping_ratio: Option<f64>,
         gravity: Option<&Bound<'_, PyAny>>,
         feet: Option<&Bound<'_, PyAny>>,
-        collisions: &str,
+        collisions: Option<&str>,
         armature: Option<&Bound<'_, PyAny>>,
-        effort_limit: &str,
-        ground: bool,
+        effort_limit: Option<&str>,
+        ground: Option<bool>,
     ) -> PyResult<Self> {
+        // Unset settings: `SimSettings::default()` (gzmp.defaults()["simulator"]).
+        let defaults = SimSettings::default();
+        let dt = dt.unwrap_or(defaults.dt);
+        let iterations = iterations.unwrap_or(defaults.iterations);
+        let friction = friction.unwrap_or(defaults.friction);
+        let restitution = restitution.unwrap_or(defaults.restitution);
+        let contact_frequency = contact_frequency.unwrap_or(defaults.contact_frequency);
+        let contact_damping_ratio = contact_damping_ratio.unwrap_or(defaults.contact_damping_ratio);
+        let ground = ground.unwrap_or(defaults.ground);
         let m = model.inner().clone();
         let nj = m.bodies.len() - 1;
         let gravity = match gravity.filter(|g| !g.is_none()) {
@@ -319,9 +328,10 @@ impl PySimulator {
             }
         };
         let collisions = match collisions {
-            "all" => Collisions::All,
-            "none" => Collisions::None,
-            other => {
+            None => defaults.collisions,
+            Some("all") => Collisions::All,
+            Some("none") => Collisions::None,
+            Some(other) => {
                 return Err(invalid(
                     py,
                     format!("collisions must be \"all\" or \"none\", got {other:?}"),
@@ -329,10 +339,11 @@ impl PySimulator {
             }
         };
         let effort_limit = match effort_limit {
-            "clamp" => EffortLimit::Clamp,
-            "error" => EffortLimit::Error,
-            "ignore" => EffortLimit::Ignore,
-            other => {
+            None => defaults.effort_limit,
+            Some("clamp") => EffortLimit::Clamp,
+            Some("error") => EffortLimit::Error,
+            Some("ignore") => EffortLimit::Ignore,
+            Some(other) => {
                 return Err(invalid(
                     py,
                     format!(
@@ -342,7 +353,7 @@ impl PySimulator {
             }
         };
         let armature = match armature.filter(|a| !a.is_none()) {
-            None => JointValues::Uniform(0.0),
+            None => defaults.armature,
             Some(a) => {
                 let values = to_joint_values(py, a, "armature", nj)?;
                 match values.as_slice() {

@@ -1,24 +1,29 @@
-//! `gzmp.walk`: the closed loop generator → pattern controller → simulator, and the
-//! controller's settings as a dict.
+//! `gzmp._gzmp.run_walk` (a Walker in gzmp's simulator, logged), the settings and defaults as
+//! dicts (`gzmp.defaults()`, `gzmp.controller_defaults()`), plan tails from Python, and the
+//! support polygon of sole boxes.
 
 use numpy::PyArrayMethods;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{IntoPyDict, PyDict, PyList};
 
 use super::arrays::{shape_str, to_array, to_rows, to_table};
 use super::errors::{guarded, guarded_detached, invalid};
-use super::generator::{array, PyGenerator};
-use super::robot::PyRobot;
+use super::generator::array;
 use super::simulator::PySimulator;
-use crate::control::{Controller, ControllerSettings, TaskGains};
-use crate::pattern::Generator;
+use super::walker::PyWalker;
+use crate::control::{ControllerSettings, TaskGains};
+use crate::dynamics::STANDARD_GRAVITY;
+use crate::pattern::{GeneratorConfig, ModelKind, DEFAULT_PREVIEW_TIME};
+use crate::sim::{Collisions, EffortLimit, SimSettings};
+use crate::walk::options::{WalkSimulation, DEFAULT_CUTOFF};
 use crate::walk::support::MAX_VERTICES;
 use crate::walk::{
-    walk_replanning, FootPlan, PlanTail, Polygon, WalkOptions, WalkPlan, WalkState, ZmpFeedback,
+    FootPlan, PlanTail, Polygon, Replanner, WalkLog, WalkSettings, WalkState, Walker, ZmpFeedback,
+    CHANNELS,
 };
 
 /// A foot plan from an object with the attributes of `gzmp.footsteps.FootTrajectory`.
-fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<FootPlan> {
+pub fn foot_plan(py: Python<'_>, obj: &Bound<'_, PyAny>, side: &str) -> PyResult<FootPlan> {
     let attr = |name: &str| {
         obj.getattr(name).map_err(|_| {
             invalid(
@@ -79,18 +84,116 @@ fn state_dict<'py>(py: Python<'py>, s: &WalkState<'_>) -> PyResult<Bound<'py, Py
     d.set_item("pattern", array(py, s.pattern, &[s.pattern.len()])?)?;
     d.set_item("error_sum", array(py, &s.error_sum, &[2])?)?;
     d.set_item("ratio", s.ratio)?;
+    d.set_item("dt", s.dt)?;
     Ok(d)
 }
 
-/// A plan tail from what a replan callback returned (a mapping, see `gzmp._gzmp.pyi`).
-fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<PlanTail> {
+
+/// Where a replan takes effect: the walker's next generator sample, its periods.
+#[derive(Debug, Clone, Copy)]
+pub struct TailAt {
+    /// The next generator sample not yet consumed.
+    pub sample: usize,
+    /// Control steps per generator sample.
+    pub ratio: usize,
+    /// Control period [s].
+    pub dt: f64,
+    /// Generator period [s].
+    pub gen_dt: f64,
+}
+
+impl TailAt {
+    /// Of a walker now.
+    pub fn of_walker(w: &Walker) -> Self {
+        Self {
+            sample: w.next_sample(),
+            ratio: w.ratio(),
+            dt: w.dt(),
+            gen_dt: w.generator().gains().config.dt,
+        }
+    }
+
+    /// Of the state a replanner sees.
+    pub fn of(s: &WalkState<'_>) -> Self {
+        Self {
+            sample: s.sample,
+            ratio: s.ratio,
+            dt: s.dt,
+            gen_dt: s.gen_dt,
+        }
+    }
+}
+
+/// The rows (K, 2) of an optional argument matching `m` samples.
+fn optional_rows(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    name: &str,
+    m: usize,
+) -> PyResult<Option<Vec<[f64; 2]>>> {
+    match d.get_item(name)?.filter(|o| !o.is_none()) {
+        Some(o) => Ok(Some(to_rows::<2>(
+            py,
+            &o,
+            &format!("replan {name}"),
+            Some(m),
+        )?)),
+        None => Ok(None),
+    }
+}
+
+/// A plan tail for `walker` from a replan (a dict): either `{"plan": P, "reason": str,
+/// "rebase": X or None}` with P a plan that samples itself (`zmp_reference(dt, start=k)`,
+/// `swing_trajectories(dt, start=k·ratio)`: a `gzmp.planning.StepPlan` or a `gzmp.Plan`),
+/// taken from the walker's next generator sample on; or the sampled form `{"start", "zmp_ref",
+/// "left", "right", "zmp_offset", "ham_known", "ham_known_rate", "state", "reason"}`.
+pub fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>, at: TailAt) -> PyResult<PlanTail> {
     let d = obj.cast::<PyDict>().map_err(|_| {
         invalid(
             py,
-            "a replan callback must return None or a dict {start, zmp_ref, left, right, ...}"
+            "a replan is a dict {plan, reason, rebase} (or {start, zmp_ref, left, right, ...})"
                 .into(),
         )
     })?;
+    let reason = match d.get_item("reason")?.filter(|o| !o.is_none()) {
+        Some(o) => o.str()?.to_string(),
+        None => "replan".into(),
+    };
+    let rebase = match d
+        .get_item("rebase")?
+        .or(d.get_item("state")?)
+        .filter(|o| !o.is_none())
+    {
+        Some(o) => Some(to_table(py, &o, "replan rebase", None, 1)?),
+        None => None,
+    };
+    if let Some(plan) = d.get_item("plan")?.filter(|o| !o.is_none()) {
+        let (k, gen_dt) = (at.sample, at.gen_dt);
+        let zmp = plan
+            .call_method("zmp_reference", (gen_dt,), Some(&[("start", k)].into_py_dict(py)?))
+            .map_err(|e| invalid(py, format!("replan plan.zmp_reference: {e}")))?;
+        let zmp_ref = to_rows::<2>(py, &zmp, "replan plan's ZMP reference", None)?;
+        let feet = plan
+            .call_method(
+                "swing_trajectories",
+                (at.dt,),
+                Some(&[("start", k * at.ratio)].into_py_dict(py)?),
+            )
+            .map_err(|e| invalid(py, format!("replan plan.swing_trajectories: {e}")))?;
+        return Ok(PlanTail {
+            start: k,
+            zmp_offset: None,
+            ham_known: None,
+            ham_known_rate: None,
+            feet: [
+                foot_plan(py, &feet.getattr("left")?, "replan left")?,
+                foot_plan(py, &feet.getattr("right")?, "replan right")?,
+            ],
+            state: rebase,
+            reason,
+            zmp_ref,
+        });
+    }
     let item = |name: &str| -> PyResult<Bound<'_, PyAny>> {
         d.get_item(name)?
             .filter(|o| !o.is_none())
@@ -98,38 +201,19 @@ fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<PlanTail> {
     };
     let zmp_ref = to_rows::<2>(py, &item("zmp_ref")?, "replan zmp_ref", None)?;
     let m = zmp_ref.len();
-    let optional = |name: &str| -> PyResult<Option<Vec<[f64; 2]>>> {
-        match d.get_item(name)?.filter(|o| !o.is_none()) {
-            Some(o) => Ok(Some(to_rows::<2>(
-                py,
-                &o,
-                &format!("replan {name}"),
-                Some(m),
-            )?)),
-            None => Ok(None),
-        }
-    };
     let start = item("start")?
         .extract::<usize>()
         .map_err(|_| invalid(py, "the replan's start must be a sample index >= 0".into()))?;
-    let state = match d.get_item("state")?.filter(|o| !o.is_none()) {
-        Some(o) => Some(to_table(py, &o, "replan state", None, 1)?),
-        None => None,
-    };
-    let reason = match d.get_item("reason")?.filter(|o| !o.is_none()) {
-        Some(o) => o.str()?.to_string(),
-        None => "replan".into(),
-    };
     Ok(PlanTail {
         start,
-        zmp_offset: optional("zmp_offset")?,
-        ham_known: optional("ham_known")?,
-        ham_known_rate: optional("ham_known_rate")?,
+        zmp_offset: optional_rows(py, d, "zmp_offset", m)?,
+        ham_known: optional_rows(py, d, "ham_known", m)?,
+        ham_known_rate: optional_rows(py, d, "ham_known_rate", m)?,
         feet: [
             foot_plan(py, &item("left")?, "replan left")?,
             foot_plan(py, &item("right")?, "replan right")?,
         ],
-        state,
+        state: rebase,
         reason,
         zmp_ref,
     })
@@ -190,10 +274,8 @@ pub fn controller_settings(
     Ok(s)
 }
 
-/// The controller's default settings as a dict (the keys `walk(controller=...)` accepts).
-#[pyfunction(name = "controller_defaults")]
-pub fn py_controller_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let s = ControllerSettings::default();
+/// Controller settings as a dict: each task's (kp, kv, ki), the weights, `regularization`.
+pub fn settings_dict<'py>(py: Python<'py>, s: &ControllerSettings) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (name, g) in s.gains() {
         d.set_item(name, (g.kp, g.kv, g.ki))?;
@@ -203,6 +285,146 @@ pub fn py_controller_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     }
     d.set_item("regularization", s.regularization)?;
     Ok(d)
+}
+
+/// The controller's default settings as a dict (the keys `[controller]` and
+/// `Controller(settings=...)` accept).
+#[pyfunction(name = "controller_defaults")]
+pub fn py_controller_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    settings_dict(py, &ControllerSettings::default())
+}
+
+fn collisions_name(c: Collisions) -> &'static str {
+    match c {
+        Collisions::All => "all",
+        Collisions::None => "none",
+    }
+}
+
+fn effort_name(e: EffortLimit) -> &'static str {
+    match e {
+        EffortLimit::Clamp => "clamp",
+        EffortLimit::Error => "error",
+        EffortLimit::Ignore => "ignore",
+    }
+}
+
+/// Every default of gzmp, owned once in Rust, as a dict of tables: `generator`
+/// (`gzmp.Generator`'s), `simulator` (`gzmp.Simulator`'s), `walk` (the online walk's and its
+/// closed loop's, the fall criteria included) and `controller` (`controller_defaults()`).
+#[pyfunction(name = "defaults")]
+pub fn py_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    let g = GeneratorConfig::paper(ModelKind::General, f64::NAN);
+    let gen = PyDict::new(py);
+    gen.set_item("model", g.model.name())?;
+    gen.set_item("dt", g.dt)?;
+    gen.set_item("com_height", g.com_height)?;
+    gen.set_item("gravity", g.gravity)?;
+    gen.set_item("q_e", g.q_e[0])?;
+    gen.set_item("r", g.r[0])?;
+    gen.set_item("lambda_h", g.lambda_h)?;
+    gen.set_item("preview_time", DEFAULT_PREVIEW_TIME)?;
+    out.set_item("generator", gen)?;
+    let s = SimSettings::default();
+    let sim = PyDict::new(py);
+    sim.set_item("dt", s.dt)?;
+    sim.set_item("iterations", s.iterations)?;
+    sim.set_item("friction", s.friction)?;
+    sim.set_item("restitution", s.restitution)?;
+    sim.set_item("contact_frequency", s.contact_frequency)?;
+    sim.set_item("contact_damping_ratio", s.contact_damping_ratio)?;
+    sim.set_item("gravity", STANDARD_GRAVITY)?;
+    sim.set_item("collisions", collisions_name(s.collisions))?;
+    sim.set_item("effort_limit", effort_name(s.effort_limit))?;
+    out.set_item("simulator", sim)?;
+    let w = WalkSettings::default();
+    let ws = WalkSimulation::default();
+    let walk = PyDict::new(py);
+    walk.set_item("predicted", w.predicted)?;
+    walk.set_item("feedback", w.feedback.name())?;
+    walk.set_item("cutoff", DEFAULT_CUTOFF)?;
+    walk.set_item("single_support_only", true)?;
+    walk.set_item("prediction_tolerance", w.prediction.tolerance)?;
+    walk.set_item("prediction_passes", w.prediction.max_passes)?;
+    walk.set_item("prediction_lead_in", w.prediction.lead_in)?;
+    walk.set_item("prediction_blend", w.prediction.blend)?;
+    walk.set_item("initial_penetration", w.initial_penetration)?;
+    walk.set_item("fall_height_ratio", w.fall.height_ratio)?;
+    walk.set_item("fall_tilt", w.fall.tilt)?;
+    walk.set_item("outside_support_limit", w.fall.support_limit)?;
+    walk.set_item("sim_dt", ws.dt)?;
+    walk.set_item("sim_iterations", ws.iterations)?;
+    walk.set_item("collisions", collisions_name(ws.collisions))?;
+    walk.set_item("effort_limit", effort_name(ws.effort_limit))?;
+    out.set_item("walk", walk)?;
+    out.set_item("controller", py_controller_defaults(py)?)?;
+    Ok(out)
+}
+
+/// Walk settings from a dict with the keys of `defaults()["walk"]` that concern the walker
+/// (the simulator's are ignored here); unknown keys are refused.
+pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResult<WalkSettings> {
+    let mut w = WalkSettings::default();
+    let Some(d) = obj else { return Ok(w) };
+    let mut feedback = w.feedback.name().to_string();
+    let mut cutoff = DEFAULT_CUTOFF;
+    let mut single_support_only = true;
+    let number = |key: &str, v: &Bound<'_, PyAny>| -> PyResult<f64> {
+        v.extract::<f64>()
+            .map_err(|_| invalid(py, format!("walk setting {key:?} must be a number")))
+    };
+    let flag = |key: &str, v: &Bound<'_, PyAny>| -> PyResult<bool> {
+        v.extract::<bool>()
+            .map_err(|_| invalid(py, format!("walk setting {key:?} must be True or False")))
+    };
+    for (key, value) in d.iter() {
+        let key: String = key
+            .extract()
+            .map_err(|_| invalid(py, "walk setting keys must be strings".into()))?;
+        match key.as_str() {
+            "predicted" => w.predicted = flag(&key, &value)?,
+            "feedback" => {
+                feedback = value.extract().map_err(|_| {
+                    invalid(py, "walk setting \"feedback\" must be a string".into())
+                })?
+            }
+            "cutoff" => cutoff = number(&key, &value)?,
+            "single_support_only" => single_support_only = flag(&key, &value)?,
+            "prediction_tolerance" => w.prediction.tolerance = number(&key, &value)?,
+            "prediction_passes" => {
+                w.prediction.max_passes = value.extract().map_err(|_| {
+                    invalid(py, "walk setting \"prediction_passes\" must be an integer >= 1".into())
+                })?
+            }
+            "prediction_lead_in" => w.prediction.lead_in = number(&key, &value)?,
+            "prediction_blend" => w.prediction.blend = number(&key, &value)?,
+            "initial_penetration" => w.initial_penetration = number(&key, &value)?,
+            "fall_height_ratio" => w.fall.height_ratio = number(&key, &value)?,
+            "fall_tilt" => w.fall.tilt = number(&key, &value)?,
+            "outside_support_limit" => {
+                w.fall.support_limit = if value.is_none() {
+                    None
+                } else {
+                    Some(number(&key, &value)?)
+                }
+            }
+            other => {
+                return Err(invalid(
+                    py,
+                    format!(
+                        "unknown walk setting {other:?}; known: predicted, feedback, cutoff, \
+                         single_support_only, prediction_tolerance, prediction_passes, \
+                         prediction_lead_in, prediction_blend, initial_penetration, \
+                         fall_height_ratio, fall_tilt, outside_support_limit"
+                    ),
+                ))
+            }
+        }
+    }
+    w.feedback = guarded(py, || ZmpFeedback::parse(&feedback, cutoff, single_support_only))?;
+    guarded(py, || w.validate())?;
+    Ok(w)
 }
 
 /// The support polygon of sole boxes: `soles` (K, 3) [x, y, yaw] (K ≤ 2), `sole_size`
@@ -237,171 +459,111 @@ pub fn py_support_polygon<'py>(
     array(py, &flat, &[polygon.vertices().len(), 2])
 }
 
-/// Walks the plan in closed loop; see `gzmp._gzmp.pyi` for the arguments and the log.
-#[pyfunction(name = "walk")]
-#[pyo3(signature = (robot, generator, simulator, zmp_ref, left, right, com_height, *,
-                    zmp_offset = None, ham_known = None, ham_known_rate = None,
-                    feedback = "off", cutoff = 20.0, single_support_only = true,
-                    controller = None, fall_height_ratio = 0.7, fall_tilt = 0.7,
-                    initial_penetration = 1e-4, support_limit = None, progress = None,
-                    replan = None))]
-#[allow(clippy::too_many_arguments)]
-pub fn py_walk<'py>(
-    py: Python<'py>,
-    robot: &PyRobot,
-    generator: &PyGenerator,
-    simulator: &PySimulator,
-    zmp_ref: &Bound<'py, PyAny>,
-    left: &Bound<'py, PyAny>,
-    right: &Bound<'py, PyAny>,
-    com_height: f64,
-    zmp_offset: Option<&Bound<'py, PyAny>>,
-    ham_known: Option<&Bound<'py, PyAny>>,
-    ham_known_rate: Option<&Bound<'py, PyAny>>,
-    feedback: &str,
-    cutoff: f64,
-    single_support_only: bool,
-    controller: Option<&Bound<'py, PyDict>>,
-    fall_height_ratio: f64,
-    fall_tilt: f64,
-    initial_penetration: f64,
-    support_limit: Option<f64>,
-    progress: Option<Py<PyAny>>,
-    replan: Option<Py<PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let zmp_ref = to_rows::<2>(py, zmp_ref, "zmp_ref", None)?;
-    let n_g = zmp_ref.len();
-    let optional =
-        |obj: Option<&Bound<'py, PyAny>>, name: &str| -> PyResult<Option<Vec<[f64; 2]>>> {
-            match obj.filter(|o| !o.is_none()) {
-                Some(o) => Ok(Some(to_rows::<2>(py, o, name, Some(n_g))?)),
-                None => Ok(None),
-            }
+
+/// A Python replan callback in the Rust loop: `callback(state)` returns None, a replan (dict)
+/// or a list of alternatives ([`plan_tail`]); the one the walker takes is told to
+/// `callback.accepted(index)` when the callback has that method. A Python error (raised in the
+/// callback or in what it returned) stops the walk and is raised as it is.
+struct PyReplanner<'a> {
+    callback: Option<Py<PyAny>>,
+    error: &'a mut Option<PyErr>,
+    plans: Vec<Option<Py<PyAny>>>,
+    plan: &'a mut Option<Py<PyAny>>,
+}
+
+impl Replanner for PyReplanner<'_> {
+    fn replan(&mut self, state: &WalkState<'_>) -> crate::Result<Vec<PlanTail>> {
+        let Some(cb) = &self.callback else {
+            return Ok(Vec::new());
         };
-    let plan = WalkPlan {
-        zmp_offset: optional(zmp_offset, "zmp_offset")?,
-        ham_known: optional(ham_known, "ham_known")?,
-        ham_known_rate: optional(ham_known_rate, "ham_known_rate")?,
-        feet: [foot_plan(py, left, "left")?, foot_plan(py, right, "right")?],
-        com_height,
-        zmp_ref,
-    };
-    let options = WalkOptions {
-        feedback: guarded(py, || {
-            ZmpFeedback::parse(feedback, cutoff, single_support_only)
-        })?,
-        fall_height_ratio,
-        fall_tilt,
-        initial_penetration,
-        support_limit,
-    };
-    guarded(py, || options.validate())?;
-    let mut sim = simulator.lock(py);
-    let settings = controller_settings(py, controller, sim.settings().dt)?;
-    let gains = generator.shared_gains();
-    let robot = robot.shared();
-    let mut callback_error: Option<PyErr> = None;
-    let mut replan_error: Option<PyErr> = None;
-    let log = {
-        let sim = &mut *sim;
-        let callback_error = &mut callback_error;
-        let replan_slot = &mut replan_error;
-        let robot = robot.clone();
-        let outcome = guarded_detached(py, move || {
-            let mut controller = Controller::new(&robot, settings)?;
-            let mut gen = Generator::from_gains(gains);
-            let mut report = |done: usize, total: usize| -> bool {
-                let Some(cb) = &progress else { return true };
-                Python::attach(|py| match cb.call1(py, (done, total)) {
-                    Ok(r) => r.extract::<bool>(py).unwrap_or(true) || r.is_none(py),
-                    Err(e) => {
-                        *callback_error = Some(e);
-                        false
+        let plans = &mut self.plans;
+        plans.clear();
+        Python::attach(|py| {
+            let result = state_dict(py, state)
+                .and_then(|d| cb.call1(py, (d,)))
+                .and_then(|r| {
+                    let r = r.into_bound(py);
+                    if r.is_none() {
+                        return Ok(Vec::new());
                     }
-                })
-            };
-            // The replan callback: a Python error (raised or in what it returned) stops the
-            // walk and is raised as it is.
-            let mut replanner = |state: &WalkState<'_>| -> crate::Result<Option<PlanTail>> {
-                let Some(cb) = &replan else { return Ok(None) };
-                Python::attach(|py| {
-                    let result = state_dict(py, state)
-                        .and_then(|d| cb.call1(py, (d,)))
-                        .and_then(|r| {
-                            let r = r.into_bound(py);
-                            if r.is_none() {
-                                Ok(None)
-                            } else {
-                                plan_tail(py, &r).map(Some)
-                            }
-                        });
-                    result.map_err(|e| {
-                        *replan_slot = Some(e);
-                        crate::Error::Internal("the replan callback failed".into())
-                    })
-                })
-            };
-            let replanner_ref: Option<&mut dyn crate::walk::Replanner> = if replan.is_some() {
-                Some(&mut replanner)
-            } else {
-                None
-            };
-            walk_replanning(
-                &robot,
-                &mut gen,
-                &mut controller,
-                sim,
-                &plan,
-                &options,
-                &mut report,
-                replanner_ref,
-            )
+                    let items: Vec<Bound<'_, PyAny>> = if r.is_instance_of::<PyList>() {
+                        r.try_iter()?.collect::<PyResult<_>>()?
+                    } else {
+                        vec![r]
+                    };
+                    let mut tails = Vec::with_capacity(items.len());
+                    for item in &items {
+                        tails.push(plan_tail(py, item, TailAt::of(state))?);
+                        let plan = item
+                            .cast::<PyDict>()
+                            .ok()
+                            .and_then(|d| d.get_item("plan").ok().flatten())
+                            .filter(|p| !p.is_none());
+                        plans.push(plan.map(Bound::unbind));
+                    }
+                    Ok(tails)
+                });
+            result.map_err(|e| {
+                *self.error = Some(e);
+                crate::Error::Internal("the replan callback failed".into())
+            })
+        })
+    }
+
+    fn accepted(&mut self, index: usize) {
+        let Some(cb) = &self.callback else { return };
+        let taken = self.plans.get_mut(index).and_then(Option::take);
+        Python::attach(|py| {
+            if let Some(p) = taken {
+                *self.plan = Some(p);
+            }
+            let cb = cb.bind(py);
+            if cb.hasattr("accepted").unwrap_or(false) {
+                if let Err(e) = cb.call_method1("accepted", (index,)) {
+                    self.error.get_or_insert(e);
+                }
+            }
         });
-        outcome
-    };
-    let log = match (log, replan_error) {
-        (Err(_), Some(e)) => return Err(e),
-        (log, _) => log?,
-    };
-    drop(sim);
-    if let Some(e) = callback_error {
-        return Err(e);
     }
-    let (nq, nv, n) = (robot.model.nq, robot.model.nv, log.len);
+}
+
+/// Name, shape, unit and meaning of every channel of a walk's log (`gzmp.Walk`), in order.
+#[pyfunction(name = "walk_channels")]
+pub fn py_walk_channels(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let out = PyList::empty(py);
+    for c in CHANNELS {
+        let d = PyDict::new(py);
+        d.set_item("name", c.name)?;
+        let shape: Vec<String> = c.shape.iter().map(|d| d.label()).collect();
+        d.set_item("shape", shape)?;
+        d.set_item("unit", c.unit)?;
+        d.set_item("doc", c.doc)?;
+        d.set_item("dtype", if c.boolean { "bool" } else { "float64" })?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+/// A walk's log as a dict: `channels` {name: (N, *shape) array} and the summary.
+fn log_dict<'py>(py: Python<'py>, log: &WalkLog, nq: usize, nv: usize) -> PyResult<Bound<'py, PyDict>> {
+    let n = log.len;
+    let channels = PyDict::new(py);
+    for (info, data) in CHANNELS.iter().zip(log.channels.data()) {
+        let mut shape = vec![n];
+        shape.extend(info.shape.iter().map(|d| d.size(nq, nv)));
+        if info.boolean {
+            let flags: Vec<bool> = data.iter().map(|&x| x != 0.0).collect();
+            channels.set_item(
+                info.name,
+                numpy::PyArray1::from_slice(py, &flags).reshape(shape)?,
+            )?;
+        } else {
+            channels.set_item(info.name, array(py, data, &shape)?)?;
+        }
+    }
     let d = PyDict::new(py);
+    d.set_item("channels", channels)?;
     d.set_item("dt", log.dt)?;
-    d.set_item("t", array(py, &log.t, &[n])?)?;
-    d.set_item("q", array(py, &log.q, &[n, nq])?)?;
-    d.set_item("v", array(py, &log.v, &[n, nv])?)?;
-    d.set_item("tau", array(py, &log.tau, &[n, nv - 6])?)?;
-    for (name, data, width) in [
-        ("zmp", &log.zmp, 2),
-        ("zmp_ref", &log.zmp_ref, 2),
-        ("zmp_pattern", &log.zmp_pattern, 2),
-        ("zmp_planned", &log.zmp_planned, 2),
-        ("com", &log.com, 3),
-        ("com_ref", &log.com_ref, 3),
-        ("ham", &log.ham, 2),
-        ("ham_ref", &log.ham_ref, 2),
-        ("external_force", &log.external_force, 3),
-    ] {
-        d.set_item(name, array(py, data, &[n, width])?)?;
-    }
-    d.set_item("foot_wrench", array(py, &log.foot_wrench, &[n, 2, 6])?)?;
-    d.set_item("foot_cop", array(py, &log.foot_cop, &[n, 2, 3])?)?;
-    d.set_item(
-        "contact",
-        numpy::PyArray1::from_slice(py, &log.contact).reshape([n, 2])?,
-    )?;
-    d.set_item(
-        "support_polygon",
-        array(py, &log.support_polygon, &[n, MAX_VERTICES, 2])?,
-    )?;
-    d.set_item(
-        "support_polygon_distance",
-        array(py, &log.support_distance, &[n])?,
-    )?;
-    d.set_item("tilt", array(py, &log.tilt, &[n])?)?;
     let clamped: Vec<f64> = log.effort_clamped.iter().map(|&c| c as f64).collect();
     d.set_item("effort_clamped", array(py, &clamped, &[clamped.len()])?)?;
     d.set_item(
@@ -410,9 +572,23 @@ pub fn py_walk<'py>(
     )?;
     d.set_item("max_base_residual", log.max_base_residual)?;
     d.set_item("fell_at", log.fell_at)?;
-    d.set_item("stop_reason", log.stop_reason)?;
-    d.set_item("wall_seconds", log.wall_seconds)?;
-    let replans = pyo3::types::PyList::empty(py);
+    d.set_item("stop_reason", log.stop_reason.clone())?;
+    let t = &log.timing;
+    let timing = PyDict::new(py);
+    for (name, value) in [
+        ("total_s", t.total),
+        ("setup_s", t.setup),
+        ("prediction_s", t.prediction),
+        ("reach_s", t.reach),
+        ("generator_s", t.generator),
+        ("controller_s", t.controller),
+        ("simulator_s", t.simulator),
+        ("replan_s", t.replan),
+    ] {
+        timing.set_item(name, value)?;
+    }
+    d.set_item("timing", timing)?;
+    let replans = PyList::empty(py);
     for r in &log.replans {
         let e = PyDict::new(py);
         e.set_item("time", r.time)?;
@@ -424,4 +600,71 @@ pub fn py_walk<'py>(
     }
     d.set_item("replans", replans)?;
     Ok(d)
+}
+
+/// Runs `walker` in `simulator` from the plan's standing start to its end or a fall; see
+/// `gzmp._gzmp.pyi`. `replan(state)` is called at every generator sample and returns None or a
+/// replan (see [`plan_tail`]); a Python error in it stops the walk and is raised as it is.
+#[pyfunction(name = "run_walk")]
+#[pyo3(signature = (walker, simulator, *, progress = None, replan = None))]
+pub fn py_run_walk<'py>(
+    py: Python<'py>,
+    walker: &PyWalker,
+    simulator: &PySimulator,
+    progress: Option<Py<PyAny>>,
+    replan: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut guard = walker.lock(py)?;
+    let mut sim = simulator.lock(py);
+    let (nq, nv) = {
+        let m = &guard.robot().model;
+        (m.nq, m.nv)
+    };
+    let mut callback_error: Option<PyErr> = None;
+    let mut replan_error: Option<PyErr> = None;
+    let mut replanned_plan: Option<Py<PyAny>> = None;
+    let outcome = {
+        let w = &mut *guard;
+        let sim = &mut *sim;
+        let callback_error = &mut callback_error;
+        let replan_slot = &mut replan_error;
+        let plan_slot = &mut replanned_plan;
+        guarded_detached(py, move || {
+            let mut report = |done: usize, total: usize| -> bool {
+                let Some(cb) = &progress else { return true };
+                Python::attach(|py| match cb.call1(py, (done, total)) {
+                    Ok(r) => r.extract::<bool>(py).unwrap_or(true) || r.is_none(py),
+                    Err(e) => {
+                        *callback_error = Some(e);
+                        false
+                    }
+                })
+            };
+            let mut replanner = PyReplanner {
+                callback: replan,
+                error: replan_slot,
+                plans: Vec::new(),
+                plan: plan_slot,
+            };
+            let replanner_ref: Option<&mut dyn Replanner> = if replanner.callback.is_some() {
+                Some(&mut replanner)
+            } else {
+                None
+            };
+            crate::walk::run(w, sim, &mut report, replanner_ref)
+        })
+    };
+    if let Some(e) = replan_error {
+        return Err(e);
+    }
+    let log = outcome?;
+    drop(sim);
+    drop(guard);
+    if let Some(p) = replanned_plan {
+        walker.set_plan(py, p);
+    }
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
+    log_dict(py, &log, nq, nv)
 }

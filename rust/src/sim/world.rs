@@ -184,7 +184,7 @@ impl Default for SimSettings {
             restitution: 0.0,
             contact_frequency: 30.0,
             contact_damping_ratio: 10.0,
-            gravity: V3::new(0.0, 0.0, -9.81),
+            gravity: V3::new(0.0, 0.0, -crate::dynamics::STANDARD_GRAVITY),
             feet: Vec::new(),
             collisions: Collisions::All,
             armature: JointValues::Uniform(0.0),

@@ -60,6 +60,22 @@ impl FootPlan {
         Ok(())
     }
 
+    /// Samples `from..to` of this plan followed by the whole of `tail`.
+    pub fn joined(&self, from: usize, to: usize, tail: &FootPlan) -> FootPlan {
+        fn cat<T: Clone>(head: &[T], tail: &[T]) -> Vec<T> {
+            head.iter().chain(tail).cloned().collect()
+        }
+        FootPlan {
+            position: cat(&self.position[from..to], &tail.position),
+            velocity: cat(&self.velocity[from..to], &tail.velocity),
+            acceleration: cat(&self.acceleration[from..to], &tail.acceleration),
+            yaw: cat(&self.yaw[from..to], &tail.yaw),
+            yaw_rate: cat(&self.yaw_rate[from..to], &tail.yaw_rate),
+            yaw_acc: cat(&self.yaw_acc[from..to], &tail.yaw_acc),
+            contact: cat(&self.contact[from..to], &tail.contact),
+        }
+    }
+
     /// The controller's target at sample `k`.
     pub fn target(&self, k: usize) -> FootTarget {
         FootTarget {

@@ -29,8 +29,12 @@ pub struct WalkState<'a> {
     pub pattern: &'a [f64],
     /// The generator's error sum [m].
     pub error_sum: [f64; 2],
-    /// Simulator steps per generator sample.
+    /// Control (simulator) steps per generator sample.
     pub ratio: usize,
+    /// Control period [s].
+    pub dt: f64,
+    /// Generator period [s].
+    pub gen_dt: f64,
 }
 
 /// A new tail of the plan from generator sample `start` on (M samples).
@@ -71,18 +75,23 @@ pub struct ReplanEvent {
     pub reason: String,
 }
 
-/// Called by the loop at every generator sample; `Ok(None)` keeps the plan.
+/// Called by the loop at every generator sample.
 pub trait Replanner {
-    /// A new tail for the walk in `state`, or none.
-    fn replan(&mut self, state: &WalkState<'_>) -> Result<Option<PlanTail>>;
+    /// Replans for the walk in `state`, best first; none keeps the plan. The loop hands them
+    /// to [`super::Walker::replan`] in turn and takes the first it accepts: a single one that
+    /// it refuses is an error of the walk, several that it all refuses leave the plan as it is.
+    fn replan(&mut self, state: &WalkState<'_>) -> Result<Vec<PlanTail>>;
+
+    /// Told which of the replans of the last call the walker took.
+    fn accepted(&mut self, _index: usize) {}
 }
 
 impl<F> Replanner for F
 where
     F: FnMut(&WalkState<'_>) -> Result<Option<PlanTail>>,
 {
-    fn replan(&mut self, state: &WalkState<'_>) -> Result<Option<PlanTail>> {
-        self(state)
+    fn replan(&mut self, state: &WalkState<'_>) -> Result<Vec<PlanTail>> {
+        Ok(self(state)?.into_iter().collect())
     }
 }
 

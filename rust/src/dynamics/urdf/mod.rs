@@ -83,7 +83,7 @@ impl Default for UrdfOptions {
     fn default() -> Self {
         Self {
             floating_base: true,
-            gravity: V3::new(0.0, 0.0, -9.81),
+            gravity: V3::new(0.0, 0.0, -crate::dynamics::STANDARD_GRAVITY),
             strict: false,
             package_dirs: Vec::new(),
         }
