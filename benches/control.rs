@@ -19,7 +19,7 @@ use gzmp::dynamics::Data;
 use gzmp::pattern::{Generator, GeneratorConfig, ModelKind};
 use gzmp::robot::Robot;
 use gzmp::sim::{SimSettings, Simulator};
-use gzmp::walk::{walk, FootPlan, WalkOptions, WalkPlan};
+use gzmp::walk::{run, FootPlan, WalkPlan, WalkSettings, Walker};
 
 /// Targets that hold the current pose; `swing_left` makes the left foot a task.
 fn holding_targets(robot: &Robot, q: &[f64], swing_left: bool) -> Targets {
@@ -143,28 +143,31 @@ fn closed_loop(c: &mut Criterion) {
     };
     let mut config = GeneratorConfig::paper(ModelKind::General, robot.mass());
     config.com_height = 0.27;
-    let mut gen = Generator::new(&config).expect("generator");
+    let gen = Generator::new(&config).expect("generator");
     let settings = SimSettings {
         iterations: 1,
         feet: vec!["l_foot".into(), "r_foot".into()],
         ..Default::default()
     };
     let mut sim = Simulator::new(model, settings).expect("simulator");
-    let mut ctrl = Controller::new(&robot, ControllerSettings::default()).expect("controller");
+    let walk_settings = WalkSettings {
+        predicted: false,
+        ..Default::default()
+    };
+    let mut walker = Walker::new(
+        std::sync::Arc::new(robot.clone()),
+        gen,
+        ControllerSettings::default(),
+        plan,
+        walk_settings,
+        1e-3,
+    )
+    .expect("walker");
     let mut group = c.benchmark_group("closed_loop");
     group.sample_size(10);
     group.bench_function("standing_1s_1000_ticks", |b| {
         b.iter(|| {
-            let log = walk(
-                &robot,
-                &mut gen,
-                &mut ctrl,
-                &mut sim,
-                &plan,
-                &WalkOptions::default(),
-                &mut |_, _| true,
-            )
-            .expect("walk");
+            let log = run(&mut walker, &mut sim, &mut |_, _| true, None).expect("walk");
             black_box(log.len);
         })
     });

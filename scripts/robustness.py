@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from gzmp import walking
+from gzmp import experiments, walking
 from gzmp.errors import GzmpError
 
 STEPPING = {"walk.stepping": True}
@@ -52,7 +52,7 @@ PUSH_STEPS = 5  # walks of 5 steps (8 s) for the push tests: the push is at 2.5 
 
 def survives(name: str, overrides: dict[str, Any]) -> bool:
     try:
-        _, m = walking.run(name, **overrides)
+        m = walking.run(experiments.configuration(name, **overrides)).metrics
     except GzmpError:  # a walk that cannot go on (e.g. a replan out of reach) did not survive
         return False
     return not m["fell"]
@@ -93,7 +93,8 @@ def _random_task(args: tuple[str, float, int]) -> dict[str, Any]:
     label, level, seed = args
     name, base = RANDOM[label]
     try:
-        _, m = walking.run(name, **base, random_amplitude=level, seed=seed)
+        cfg = experiments.configuration(name, **base, random_amplitude=level, seed=seed)
+        m = walking.run(cfg).metrics
     except GzmpError as e:
         return {
             "controller": label, "level_n": level, "seed": seed, "fell": True,

@@ -23,7 +23,7 @@ import math
 import pathlib
 import time
 
-from gzmp import config, scenario, walking
+from gzmp import config, experiments, scenario
 
 WALKS = {
     "to_target": {"plan.target": [1.5, 0.5, math.pi / 2]},
@@ -49,7 +49,7 @@ def main() -> None:
     out = pathlib.Path(args.out)
     rows = []
     for label, overrides in WALKS.items():
-        cfg = walking.experiment(args.experiment, base, push=0.0, **overrides)
+        cfg = experiments.configuration(args.experiment, base, push=0.0, **overrides)
         cfg = cfg.with_overrides({"name": f"{robot}_{label}"})
         t0 = time.perf_counter()
         m = scenario.simulate(cfg, out, animate=not args.no_animation)

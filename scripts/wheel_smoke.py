@@ -23,7 +23,8 @@ plan = gzmp.FootstepPlan(n_steps=3)
 gen = gzmp.Generator("general", dt=0.005, com_height=0.27, mass=model.mass)
 traj = gen.run(plan.zmp_reference(gen.dt))
 assert np.abs(traj.zmp - traj.zmp_ref).max() < 0.01
-log, metrics = gzmp.experiments.run("general_predicted", n_steps=1)
+log = gzmp.run(gzmp.experiments.configuration("general_predicted", n_steps=1))
+metrics = log.metrics
 assert not metrics["fell"], metrics["stop_reason"]
 with tempfile.TemporaryDirectory() as tmp:
     toml = pathlib.Path(tmp, "walk.toml")

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from gzmp import analysis, config, walking
+from gzmp import analysis, config, experiments, walking
 
 CONTROLLERS: dict[str, tuple[str, dict[str, Any]]] = {
     "table_cart": ("table_cart", {}),
@@ -51,7 +51,8 @@ def study(base: config.Config) -> tuple[dict[str, Any], dict[str, Any]]:
     """Runs the five controllers on ``base``; returns their metrics and logs."""
     metrics, logs = {}, {}
     for label, (name, extra) in CONTROLLERS.items():
-        log, m = walking.run(name, base=base, **QUIET, **extra)
+        log = walking.run(experiments.configuration(name, base, **QUIET, **extra))
+        m = log.metrics
         metrics[label], logs[label] = m, log
         fell = f"FELL at {m['fell_at_s']:.2f} s" if m["fell"] else "no fall"
         print(

@@ -27,7 +27,7 @@ def model(robot: gzmp.Robot) -> gzmp.Model:
 
 @pytest.fixture(scope="module")
 def short_walk() -> dict:
-    log, _ = gzmp.experiments.run("general_predicted", n_steps=1)
+    log = gzmp.run(gzmp.experiments.configuration("general_predicted", n_steps=1))
     return log
 
 

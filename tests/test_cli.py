@@ -149,7 +149,9 @@ def test_simulate_writes_log_metrics_figures_and_animation(tmp_path: pathlib.Pat
         assert log["q"].shape[1] == 19 and np.isnan(log["fell_at"])
         assert np.abs(log["external_force"][:, 1]).max() == pytest.approx(3.0)
         settings = json.loads(str(log["settings_json"]))
-    assert settings["config"]["name"] == "short"
+        config = json.loads(str(log["config_json"]))
+    assert settings["name"] == config["name"] == "short"
+    assert config["walk"]["push"]["force"] == 3.0 and "com_weight" in settings["controller"]
     assert (out / "walk_short.gif").read_bytes()[:6] == b"GIF89a"
     for png in ("walk_short.png", "footprints_short.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
@@ -159,7 +161,7 @@ def test_bench_prints_and_writes_the_numbers(tmp_path: pathlib.Path) -> None:
     proc = gzmp_cmd("bench", "--quick", "--json", str(tmp_path / "bench.json"))
     assert "Generator.step" in proc.stdout and "real-time factor" in proc.stdout
     rows = json.loads((tmp_path / "bench.json").read_text())
-    assert len(rows) == 8 and all(r["value"] > 0 for r in rows)
+    assert len(rows) == 9 and all(r["value"] > 0 for r in rows)
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp import config, errors, walking
+from gzmp import config, errors, experiments
 from gzmp.prediction import plan_with_predicted_momentum
 
 M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
@@ -28,6 +28,7 @@ def test_the_hierarchy() -> None:
         errors.SimulationDivergedError,
         errors.RobotFellError,
         errors.InternalError,
+        errors.ConcurrentUseError,
     )
     for cls in caller:
         assert issubclass(cls, errors.GzmpError) and issubclass(cls, ValueError), cls
@@ -79,7 +80,7 @@ def test_empty_queue_says_what_to_do() -> None:
 
 def test_not_converged_names_max_passes() -> None:
     gen = gzmp.Generator("general", com_height=0.27, mass=M)
-    with pytest.raises(errors.NotConvergedError, match="max_passes = 1"):
+    with pytest.raises(errors.NotConvergedError, match="prediction_passes"):
         plan_with_predicted_momentum(
             gzmp.robots.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1
         )
@@ -87,7 +88,7 @@ def test_not_converged_names_max_passes() -> None:
 
 def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
     model = gzmp.models.biped12()
-    q0 = walking.run("table_cart", n_steps=1)[0]["q"][0]
+    q0 = gzmp.run(experiments.configuration("table_cart", n_steps=1)).q[0]
     sim = gzmp.Simulator(model, effort_limit="ignore")  # 1e9 N·m is beyond every limit
     sim.reset(q0)
     with pytest.raises(errors.SimulationDivergedError, match=r"at step 1, t = 0\.0010 s"):
@@ -99,11 +100,14 @@ def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
 
 
 def test_robot_fell_carries_time_reason_and_log() -> None:
-    pushed = walking.experiment("table_cart", n_steps=2, push=150.0, push_start=0.5, push_end=0.8)
-    log, m = walking.run_experiment(pushed)
+    pushed = experiments.configuration(
+        "table_cart", n_steps=2, push=150.0, push_start=0.5, push_end=0.8
+    )
+    log = gzmp.run(pushed)
+    m = log.metrics
     assert m["fell"] and m["fell_at_s"] > 0.5  # reported, not raised, by default
     with pytest.raises(errors.RobotFellError, match=r"fell at t = \d+\.\d{3} s") as info:
-        walking.run_experiment(pushed, raise_on_fall=True)
+        gzmp.run(pushed, raise_on_fall=True)
     assert info.value.time == pytest.approx(m["fell_at_s"])
     assert info.value.reason == m["stop_reason"] and info.value.log["t"].shape == log["t"].shape
 

@@ -72,7 +72,7 @@ def test_model_refuses_unreadable_arrays_by_name(model: gzmp.Model, bad: np.ndar
 
 
 def test_simulator_accepts_layouts(model: gzmp.Model) -> None:
-    q0 = gzmp.experiments.run("table_cart", n_steps=1)[0]["q"][0]
+    q0 = gzmp.run(gzmp.experiments.configuration("table_cart", n_steps=1)).q[0]
     sim = gzmp.Simulator(model)
     for name, q in layouts(q0[None]).items():
         sim.reset(q[0])
@@ -95,12 +95,12 @@ def test_generator_outputs_are_c_float64() -> None:
 
 
 def test_walk_log_loads_without_gzmp(tmp_path: pathlib.Path) -> None:
-    log, _ = gzmp.experiments.run("table_cart", n_steps=1)
+    log = gzmp.run(gzmp.experiments.configuration("table_cart", n_steps=1))
     for key in ("t", "q", "v", "zmp", "zmp_ref", "com", "tau"):
         if key in log:
             assert_c_float64(log[key])
     path = tmp_path / "walk.npz"
-    gzmp.walking.save_log(log, path)
+    log.save(path)
     with np.load(path, allow_pickle=False) as data:  # plain numpy, no pickled objects
         np.testing.assert_array_equal(data["zmp"], log["zmp"])
         settings = json.loads(str(data["settings_json"]))

@@ -370,14 +370,17 @@ def test_config_from_any_mapping(data: dict) -> None:
 def test_walk_never_returns_nan(n_steps: int, push: float, angle: float) -> None:
     """Closed loop with pushes up to 400 N: a fall is reported, never a NaN result."""
     count_input("walking.run")
-    log, m = gzmp.experiments.run(
-        "general_predicted",
-        n_steps=n_steps,
-        push=push,
-        push_angle=angle,
-        push_start=0.6,
-        push_end=0.9,
+    log = gzmp.run(
+        gzmp.experiments.configuration(
+            "general_predicted",
+            n_steps=n_steps,
+            push=push,
+            push_angle=angle,
+            push_start=0.6,
+            push_end=0.9,
+        )
     )
+    m = log.metrics
     assert isinstance(m["fell"], bool)
     if m["fell"]:
         assert m["fell_at_s"] is not None and m["stop_reason"]

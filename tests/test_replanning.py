@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from gzmp import walking
-from gzmp._gzmp import Simulator, walk
+import gzmp
+from gzmp import experiments, walking
+from gzmp._gzmp import Walker, run_walk
 from gzmp.errors import InvalidArgumentError, ReplanError
 from gzmp.footsteps import FootstepPlan
 from gzmp.planning import StepPlan
@@ -28,14 +29,19 @@ CHANGES = {
 }
 
 
+def run(name: str, **overrides):
+    walk = gzmp.run(experiments.configuration(name, **overrides))
+    return walk, walk.metrics
+
+
 @pytest.fixture(scope="module")
 def to_target():
-    return walking.run("general_predicted", push=0.0, **{"plan.target": TARGET})
+    return run("general_predicted", push=0.0, **{"plan.target": TARGET})
 
 
 @pytest.fixture(scope="module")
 def changing():
-    return walking.run("general_predicted", push=0.0, **CHANGES)
+    return run("general_predicted", push=0.0, **CHANGES)
 
 
 def _end_centre(log):
@@ -80,9 +86,9 @@ def test_a_target_changed_twice_mid_walk(changing):
 
 
 def test_stepping_is_off_by_default_and_marks_its_replans():
-    _, quiet = walking.run("table_cart", n_steps=2)
+    _, quiet = run("table_cart", n_steps=2)
     assert "replans" not in quiet
-    log, m = walking.run(
+    log, m = run(
         "table_cart", n_steps=5, push=25.0, push_start=2.5, push_end=2.6,
         **{"walk.stepping": True},
     )  # fmt: skip
@@ -93,14 +99,14 @@ def test_stepping_is_off_by_default_and_marks_its_replans():
 
 
 def _raw_walk(replan):
-    robot = biped12()
-    gen = walking.experiment("table_cart").generator.build()
-    plan = FootstepPlan(n_steps=1)
-    sim = Simulator(robot.model, dt=0.001, feet=walking.simulated_feet(robot))
-    feet = plan.swing_trajectories(0.001)
-    return walk(
-        robot, gen, sim, plan.zmp_reference(gen.dt), feet.left, feet.right, 0.27, replan=replan
-    )
+    cfg = experiments.configuration("table_cart", n_steps=1)
+    parts = walking.walker_parts(cfg)
+    walker = Walker.from_arrays(
+        biped12(), parts["generator"], parts["zmp_ref"], parts["left"], parts["right"], 0.27,
+        settings={"predicted": False},
+    )  # fmt: skip
+    log = run_walk(walker, walking.simulator(cfg), replan=replan)
+    return {**log["channels"], **{k: v for k, v in log.items() if k != "channels"}}
 
 
 def test_a_replan_into_the_past_malformed_or_failing_is_a_clear_error():
@@ -160,8 +166,8 @@ def test_a_raw_replan_takes_effect_from_the_next_sample():
 
 def test_the_python_schedule_refuses_the_past():
     plan = StepPlan.from_plan(FootstepPlan(n_steps=1))
-    gen = walking.experiment("table_cart").generator.build()
-    cfg = walking.experiment("table_cart")
+    cfg = experiments.configuration("table_cart")
+    gen = cfg.generator.build()
     r = Replanner(cfg.built_robot(), plan, gen, 0.001, cfg.step_limits())
     r({"time": 1.0, "sample": 200, "pattern": np.zeros(6)})
     with pytest.raises(ReplanError, match="in the past"):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp import config, robots, walking
+from gzmp import config, experiments, robots
 from gzmp.errors import ConfigError, ConfigWarning, InvalidArgumentError
 
 if sys.version_info >= (3, 11):
@@ -81,15 +81,15 @@ def test_a_frame_the_robot_does_not_have_is_refused_naming_it() -> None:
 
 
 def test_an_unreachable_com_height_is_refused_before_simulating() -> None:
-    cfg = walking.experiment("table_cart", n_steps=2, com_height=0.45)
+    cfg = experiments.configuration("table_cart", n_steps=2, com_height=0.45)
     with pytest.raises(InvalidArgumentError, match=r"not reachable.*COM"):
-        walking.run_experiment(cfg)
+        gzmp.run(cfg)
 
 
 def test_a_stride_the_legs_cannot_make_is_refused_naming_the_sample() -> None:
-    cfg = walking.experiment("table_cart", n_steps=2, stride=0.4)
+    cfg = experiments.configuration("table_cart", n_steps=2, stride=0.4)
     with pytest.raises(InvalidArgumentError, match=r"not reachable at t = \d+\.\d+ s"):
-        walking.run_experiment(cfg)
+        gzmp.run(cfg)
 
 
 def test_the_same_walk_from_python_and_from_the_cli(tmp_path: pathlib.Path) -> None:
@@ -102,7 +102,7 @@ def test_the_same_walk_from_python_and_from_the_cli(tmp_path: pathlib.Path) -> N
         capture_output=True, text=True, check=True, timeout=300,
     )  # fmt: skip
     assert "no fall" in proc.stdout
-    log, _ = walking.run_experiment(config.load(path))
+    log = gzmp.run(config.load(path))
     with np.load(out / "short.npz") as cli:
         for key in ("q", "v", "tau", "zmp", "com", "ham", "support_polygon_distance"):
             np.testing.assert_array_equal(cli[key], log[key], err_msg=key)
@@ -136,7 +136,8 @@ def test_locked_joints_give_the_reduced_robot() -> None:
 def test_humanoids_walk_full_body(name: str, experiment: str) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", gzmp.ModelWarning)
-        _, m = walking.run(experiment, base=humanoid(name), n_steps=2, push=0.0)
+        cfg = experiments.configuration(experiment, humanoid(name), n_steps=2, push=0.0)
+        m = gzmp.run(cfg).metrics
     assert not m["fell"], m["stop_reason"]
     assert m["support_margin_min_m"] > 0.0 and m["base_tilt_max_deg"] < 3.0
     assert m["max_base_residual"] < 1e-6

@@ -78,7 +78,7 @@ def test_walks_in_threads_equal_serial_and_repeat_bit_for_bit() -> None:
     cases.append(("table_cart", {"n_steps": 2, "push": 5.0}))
 
     def walk(case: tuple[str, dict]) -> dict:
-        return gzmp.experiments.run(case[0], **case[1])[0]
+        return gzmp.run(gzmp.experiments.configuration(case[0], **case[1]))
 
     serial = [walk(c) for c in cases]
     for got, want in zip(in_threads(walk, cases), serial, strict=True):
@@ -104,7 +104,7 @@ def test_long_calls_release_the_gil() -> None:
     t = threading.Thread(target=counter)
     t.start()
     t0 = time.perf_counter()
-    gzmp.experiments.run("table_cart", n_steps=2)
+    gzmp.run(gzmp.experiments.configuration("table_cart", n_steps=2))
     elapsed = time.perf_counter() - t0
     done.set()
     t.join()

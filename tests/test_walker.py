@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import gzmp
+from gil import ticks_during
 from gzmp import experiments
 from gzmp.errors import ConcurrentUseError, InvalidArgumentError
-from gil import ticks_during
 
 STEPS = 1
 
@@ -119,7 +119,7 @@ def _state_after(walker: gzmp.Walker, q, v, n: int = 20) -> np.ndarray:
 
 def test_bad_input_is_refused_and_changes_nothing(config):
     walker = gzmp.Walker(config)
-    nq, nv = walker.robot.model.nq, walker.robot.model.nv
+    _nq, nv = walker.robot.model.nq, walker.robot.model.nv
     q0 = walker.initial_configuration()
     v0 = np.zeros(nv)
     with pytest.raises(InvalidArgumentError, match="start"):
@@ -196,7 +196,7 @@ def test_one_walker_one_thread(config):
                 walker.tick(q0, v0)
             except ConcurrentUseError as e:
                 errors.append(e)
-            except Exception as e:  # noqa: BLE001 - anything else is a failure
+            except Exception as e:
                 errors.append(e)
                 return
 

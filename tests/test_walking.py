@@ -180,7 +180,7 @@ def _walker(robot, gen, zref, feet, com_height=0.27, **kw):
 
 
 def test_walker_refuses_bad_input():
-    robot, gen, sim, zref, feet = _inputs()
+    robot, gen, _sim, zref, feet = _inputs()
     with pytest.raises(InvalidArgumentError, match="zmp_ref must have shape"):
         _walker(robot, gen, zref[:, :1], feet)
     with pytest.raises(InvalidArgumentError, match="samples"):

@@ -22,8 +22,8 @@ from __future__ import annotations
 from gzmp import errors, models, robots
 from gzmp._gzmp import (
     MAX_PREVIEW_STEPS,
-    ControlOutput,
     Controller,
+    ControlOutput,
     FootTarget,
     Gains,
     Generator,
@@ -87,11 +87,11 @@ __all__ = [
     "MAX_PREVIEW_STEPS",
     "ConcurrentUseError",
     "ConfigError",
+    "ConfigWarning",
     "ControlOutput",
     "Controller",
-    "FootTarget",
-    "ConfigWarning",
     "EmptyQueueError",
+    "FootTarget",
     "FootstepPlan",
     "Gains",
     "Generator",

@@ -9,20 +9,27 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "MAX_PREVIEW_STEPS",
+    "ControlOutput",
+    "Controller",
+    "FootTarget",
     "Gains",
     "Generator",
     "Model",
     "PatternSample",
     "Robot",
     "Simulator",
+    "Targets",
     "Trajectory",
+    "Walker",
     "__version__",
     "_panic_for_tests",
     "controller_defaults",
+    "defaults",
     "predict_momentum",
     "resolve_path",
+    "run_walk",
     "support_polygon",
-    "walk",
+    "walk_channels",
 ]
 
 __version__: Final[str]
@@ -185,16 +192,18 @@ class Generator:
         cls,
         model: str = "general",
         *,
-        dt: float = 0.005,
-        com_height: float = 0.3,
+        dt: float | None = None,
+        com_height: float | None = None,
         preview_steps: int | None = ...,
         q_e: ArrayLike | None = None,
         r: ArrayLike | None = None,
-        gravity: float = 9.81,
+        gravity: float | None = None,
         mass: float | None = None,
-        lambda_h: float = 10.0,
+        lambda_h: float | None = None,
         q_x: ArrayLike | None = None,
-    ) -> Generator: ...
+    ) -> Generator:
+        """Unset settings are ``gzmp.defaults()["generator"]``'s (the paper's: dt 5 ms,
+        z_c 0.3 m, g 9.81 m/s², λ_H 10)."""
     @property
     def gains(self) -> Gains:
         """The solved gains (shared by every generator with the same settings)."""
@@ -511,19 +520,22 @@ class Simulator:
         cls,
         model: Model,
         *,
-        dt: float = 1e-3,
-        iterations: int = 4,
-        friction: float = 1.0,
-        restitution: float = 0.0,
-        contact_frequency: float = 30.0,
-        contact_damping_ratio: float = 10.0,
+        dt: float | None = None,
+        iterations: int | None = None,
+        friction: float | None = None,
+        restitution: float | None = None,
+        contact_frequency: float | None = None,
+        contact_damping_ratio: float | None = None,
         gravity: ArrayLike | None = None,
         feet: Sequence[str | _Sole] | None = None,
-        collisions: Literal["all", "none"] = "all",
+        collisions: Literal["all", "none"] | None = None,
         armature: ArrayLike | None = None,
-        effort_limit: Literal["clamp", "error", "ignore"] = "clamp",
-        ground: bool = True,
-    ) -> Simulator: ...
+        effort_limit: Literal["clamp", "error", "ignore"] | None = None,
+        ground: bool | None = None,
+    ) -> Simulator:
+        """Unset settings are ``gzmp.defaults()["simulator"]``'s (dt 1 ms, 4 solver
+        iterations, friction 1, restitution 0, contact softness 30 Hz / ζ 10, the model's
+        gravity, every URDF collision shape, effort limits clamped, a ground)."""
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
         """Sets the state (q normalized by the unit-norm rule; v = 0 by default); time 0."""
     def step(
@@ -735,59 +747,325 @@ def support_polygon(soles: ArrayLike, sole_size: tuple[float, float]) -> NDArray
     """The convex hull (V, 2) [m], counter-clockwise, of the sole boxes ``soles`` (K, 3)
     [x, y, yaw] (K ≤ 2) of ``sole_size`` (length, width) [m] — the walk's own polygon code."""
 
-def walk(
-    robot: Robot,
-    generator: Generator,
-    simulator: Simulator,
-    zmp_ref: ArrayLike,
-    left: Any,
-    right: Any,
-    com_height: float,
-    *,
-    zmp_offset: ArrayLike | None = None,
-    ham_known: ArrayLike | None = None,
-    ham_known_rate: ArrayLike | None = None,
-    feedback: str = "off",
-    cutoff: float = 20.0,
-    single_support_only: bool = True,
-    controller: dict[str, Any] | None = None,
-    fall_height_ratio: float = 0.7,
-    fall_tilt: float = 0.7,
-    initial_penetration: float = 1e-4,
-    support_limit: float | None = None,
-    progress: Callable[[int, int], bool | None] | None = None,
-    replan: Callable[[dict[str, Any]], dict[str, Any] | None] | None = None,
-) -> dict[str, Any]:
-    """Walks ``robot`` in closed loop: ``generator`` (its gains; a fresh online state) at its
-    period, the pattern controller and ``simulator`` (of ``robot.model``) at the simulator's.
-    ``zmp_ref (N_g, 2)`` [m] at the generator period; ``left``/``right`` are
-    ``gzmp.footsteps.FootTrajectory`` sampled at the simulator period (N_g · ratio samples);
-    optional known ZMP offset and known HAM ``(N_g, 2)``; ``feedback`` of the measured ZMP:
-    ``"off"``, ``"raw"`` or ``"filtered"`` (``cutoff`` [Hz], ``single_support_only``). The
-    robot starts standing over ``zmp_ref[0]``. A fall stops the walk: the COM below
-    ``fall_height_ratio`` · ``com_height``, the base tilted past ``fall_tilt`` [rad], or (with
-    ``support_limit`` [s]) the measured ZMP off the planned support polygon — the robot's soles
-    in contact — or no contact for longer than ``support_limit``. Returns the log at the
-    simulator period: t, q, v, tau, zmp (measured), zmp_ref, zmp_pattern, zmp_planned, com,
-    com_ref, ham, ham_ref, foot_wrench (N, 2, 6), foot_cop (N, 2, 3), contact (N, 2),
-    external_force, support_polygon (N, 8, 2) (NaN-padded), support_polygon_distance (N,)
-    [m] (positive inside, NaN without contact), tilt (N,) [rad], plus dt, max_base_residual,
-    fell_at, stop_reason, wall_seconds, and replans (a list of dicts ``time``, ``sample``,
-    ``start``, ``rebased``, ``reason``). ``progress(done, total)`` is called every simulated
-    second; returning False stops the walk.
+@final
+class FootTarget:
+    """Where one sole must be: its frame's world placement, its twist and classical
+    acceleration ([linear; angular], world-aligned axes at the sole centre), and whether it
+    stands (a contact constraint) or swings (a task)."""
 
-    ``replan(state)`` is called at every generator sample k before the generator consumes it,
+    def __new__(
+        cls,
+        position: ArrayLike,
+        rotation: ArrayLike | None = None,
+        velocity: ArrayLike | None = None,
+        acceleration: ArrayLike | None = None,
+        *,
+        contact: bool,
+    ) -> FootTarget:
+        """``position`` (3,) [m], ``rotation`` (3, 3) (default identity; checked orthonormal),
+        ``velocity`` and ``acceleration`` (6,) [m/s, rad/s; m/s², rad/s²] (default zero)."""
+    @property
+    def position(self) -> _F64:
+        """Sole-centre position, world [m], (3,)."""
+    @property
+    def rotation(self) -> _F64:
+        """Sole orientation, world, (3, 3)."""
+    @property
+    def velocity(self) -> _F64:
+        """[linear; angular] velocity [m/s, rad/s], (6,)."""
+    @property
+    def acceleration(self) -> _F64:
+        """[linear; angular] classical acceleration [m/s², rad/s²], (6,)."""
+    @property
+    def contact(self) -> bool:
+        """True while the foot stands."""
+
+@final
+class Targets:
+    """The targets of one controller tick: the pattern sample (COM and HAM with their rates),
+    the base orientation, angular velocity and acceleration (world), and both soles."""
+
+    def __new__(
+        cls,
+        *,
+        com: ArrayLike,
+        left: FootTarget,
+        right: FootTarget,
+        com_velocity: ArrayLike | None = None,
+        com_acceleration: ArrayLike | None = None,
+        ham: ArrayLike | None = None,
+        ham_rate: ArrayLike | None = None,
+        base_rotation: ArrayLike | None = None,
+        base_angular_velocity: ArrayLike | None = None,
+        base_angular_acceleration: ArrayLike | None = None,
+    ) -> Targets:
+        """``com``, ``com_velocity``, ``com_acceleration`` (3,) [m, m/s, m/s²]; ``ham``,
+        ``ham_rate`` (2,) [kg·m²/s, N·m] about the COM; ``base_rotation`` (3, 3);
+        ``base_angular_velocity``, ``base_angular_acceleration`` (3,) [rad/s, rad/s²]; unset:
+        zero (identity)."""
+    @property
+    def com(self) -> _F64:
+        """COM position [m], (3,)."""
+    @property
+    def com_velocity(self) -> _F64:
+        """COM velocity [m/s], (3,)."""
+    @property
+    def com_acceleration(self) -> _F64:
+        """COM acceleration [m/s²], (3,)."""
+    @property
+    def ham(self) -> _F64:
+        """HAM about the COM (x, y) [kg·m²/s], (2,)."""
+    @property
+    def ham_rate(self) -> _F64:
+        """Its rate [N·m], (2,)."""
+    @property
+    def base_rotation(self) -> _F64:
+        """Base orientation, world, (3, 3)."""
+    @property
+    def base_angular_velocity(self) -> _F64:
+        """Base angular velocity, world [rad/s], (3,)."""
+    @property
+    def base_angular_acceleration(self) -> _F64:
+        """Base angular acceleration, world [rad/s²], (3,)."""
+    @property
+    def left(self) -> FootTarget:
+        """The left sole."""
+    @property
+    def right(self) -> FootTarget:
+        """The right sole."""
+
+@final
+class ControlOutput:
+    """What one controller tick computed."""
+
+    @property
+    def tau(self) -> _F64:
+        """Joint torques in ``Model.joint_names`` order [N·m], (n_joints,)."""
+    @property
+    def acceleration(self) -> _F64:
+        """The accelerations v̇ the torques realise, (nv,)."""
+    @property
+    def wrenches(self) -> _F64:
+        """Each foot's planned reaction (left, right): force, moment about the sole centre,
+        world axes [N, N·m], (2, 6); zero for a swing foot."""
+    @property
+    def zmp(self) -> _F64:
+        """The planned ZMP of the total reaction [m], (2,)."""
+    @property
+    def com(self) -> _F64:
+        """Measured COM [m], (3,)."""
+    @property
+    def com_velocity(self) -> _F64:
+        """Measured COM velocity [m/s], (3,)."""
+    @property
+    def ham(self) -> _F64:
+        """Measured HAM (x, y) [kg·m²/s], (2,)."""
+    @property
+    def com_error(self) -> _F64:
+        """COM tracking error, target − measured [m], (3,)."""
+    @property
+    def ham_error(self) -> _F64:
+        """HAM tracking error [kg·m²/s], (2,)."""
+    @property
+    def base_error(self) -> _F64:
+        """Base orientation error log(R_d Rᵀ) [rad], (3,)."""
+    @property
+    def foot_errors(self) -> _F64:
+        """Each sole's pose error (left, right): position [m], rotation vector [rad], (2, 6);
+        zero for a stance foot."""
+    @property
+    def base_residual(self) -> float:
+        """Largest |base row| of the inverse dynamics with the planned wrenches [N, N·m]."""
+
+@final
+class Controller:
+    """The pattern controller of ``robot`` — task-space inverse dynamics with the stance soles
+    as contact constraints, on ``Model`` only — for any loop: one call of :meth:`torques` per
+    control period. It is stateful: :meth:`reset` sets the posture target and clears the
+    tracking integrals (COM, HAM), which every :meth:`torques` call advances by ``dt``. One
+    thread at a time (another gets :class:`gzmp.errors.ConcurrentUseError`)."""
+
+    def __new__(
+        cls, robot: Robot, settings: dict[str, Any] | None = None, *, dt: float = ...
+    ) -> Controller:
+        """``settings``: overrides of :func:`controller_defaults` (unknown keys refused);
+        ``dt`` [s] the control period (default 1 ms)."""
+    def reset(self, q: ArrayLike) -> None:
+        """Clears the integrals and takes ``q`` (nq,) as the posture target."""
+    def torques(self, q: ArrayLike, v: ArrayLike, targets: Targets) -> _F64:
+        """The joint torques (n_joints,) [N·m] that realise ``targets`` at the measured state
+        ``q`` (nq,), ``v`` (nv,) (Pinocchio's convention: base velocity in the base frame)."""
+    @property
+    def output(self) -> ControlOutput:
+        """The last tick's output (task errors, each foot's wrench, the base residual)."""
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The settings, as :func:`controller_defaults` plus ``dt``."""
+    @property
+    def joint_names(self) -> list[str]:
+        """The order of :meth:`torques`."""
+
+@final
+class Walker:
+    """The online walk of a robot along a plan, one control period per :meth:`tick`, in any
+    loop (gzmp's simulator, MuJoCo, a robot). It owns the plan (ZMP reference, sole
+    trajectories), the generator and its preview queue, the legs' momentum predicted along the
+    plan (settled with the pattern in Rust; for each replanned tail too), the stance references,
+    the measured-ZMP feedback and the pattern controller.
+
+    ``q`` and ``v`` are in gzmp's (Pinocchio's) convention: q = [x, y, z, qx, qy, qz, qw,
+    joints], v = [base linear, base angular velocity in the base frame, joint rates]. State:
+    :meth:`start` resets everything; after the plan's last step ``tick`` holds the final stance
+    (:attr:`done`). One thread at a time: a second thread calling it gets
+    :class:`gzmp.errors.ConcurrentUseError`; ``tick`` releases the GIL."""
+
+    def __new__(cls, config: Any) -> Walker:
+        """The walk of ``config`` (a :class:`gzmp.config.Config`): its robot, plan (the
+        footsteps to ``[plan] target`` when set), generator, ``[controller]`` and ``[walk]``
+        settings (``gzmp.walking.walker_parts``)."""
+    @staticmethod
+    def from_arrays(
+        robot: Robot,
+        generator: Generator,
+        zmp_ref: ArrayLike,
+        left: Any,
+        right: Any,
+        com_height: float,
+        *,
+        dt: float = ...,
+        controller: dict[str, Any] | None = None,
+        settings: dict[str, Any] | None = None,
+        plan: Any = None,
+    ) -> Walker:
+        """A walk from sampled arrays: ``zmp_ref`` (N_g, 2) [m] at the generator's period, the
+        soles ``left``/``right`` (``gzmp.footsteps.FootTrajectory``, N_g · ratio samples at the
+        control period ``dt`` [s], default 1 ms), the COM height [m]; ``controller``: overrides of
+        :func:`controller_defaults`; ``settings``: the walk's keys of ``defaults()["walk"]``
+        (``predicted``, ``feedback``, ``cutoff``, ``single_support_only``,
+        ``prediction_passes``, ``prediction_tolerance``, ``prediction_lead_in``,
+        ``prediction_blend``, ``initial_penetration``, ``fall_height_ratio``, ``fall_tilt``,
+        ``outside_support_limit``); ``plan``: the plan object the arrays come from (kept)."""
+    def initial_configuration(self) -> _F64:
+        """The standing configuration (nq,) at the plan's start: soles on the ground, COM over
+        the first ZMP reference, base upright."""
+    def start(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
+        """Starts (or restarts) the walk at the measured state (v default zero): the generator
+        at rest over the first ZMP reference with the plan queued, the controller's integrals
+        cleared and its posture set to ``q``, the feedback filter emptied, time 0."""
+    def tick(
+        self,
+        q: ArrayLike,
+        v: ArrayLike,
+        *,
+        measured_zmp: ArrayLike | None = None,
+        contact: tuple[bool, bool] | None = None,
+    ) -> _F64:
+        """One control period (:attr:`dt`): the joint torques (n_joints,) [N·m] in
+        ``Model.joint_names`` order for the measured ``q`` (nq,), ``v`` (nv,).
+        ``measured_zmp`` (2,) [m, world], the ZMP measured since the last tick, is used only
+        when the walk's feedback is on (None: no contact); ``contact`` (left, right) overrides
+        the plan's for early or late touchdowns. Bad input (shapes, NaN, a quaternion off the
+        unit sphere) raises ``InvalidArgumentError`` naming the argument and changes nothing;
+        before :meth:`start` it is refused. After the plan it holds the final stance."""
+    def replan(
+        self, plan: Any, *, reason: str | None = None, rebase: ArrayLike | None = None
+    ) -> dict[str, Any]:
+        """Replaces the plan from the next generator sample on with ``plan`` (the whole new
+        plan, the same past: e.g. ``StepPlan.replanned``; anything with
+        ``zmp_reference(dt, start=)`` and ``swing_trajectories(dt, start=)``), or with a
+        sampled tail ``{start, zmp_ref, left, right, ...}``. ``rebase`` (nx,): a new pattern
+        state. With the predicted momentum, the tail's is predicted here. A replan into the
+        past, out of the legs' reach, or malformed raises ``InvalidArgumentError`` and changes
+        nothing. Returns the replan's record {time, sample, start, rebased, reason}."""
+    @property
+    def done(self) -> bool:
+        """True once every control step of the plan has been ticked."""
+    @property
+    def time(self) -> float:
+        """Time since :meth:`start` [s] (ticks × dt)."""
+    @property
+    def dt(self) -> float:
+        """The control period [s]."""
+    @property
+    def generator_dt(self) -> float:
+        """The generator's period [s]."""
+    @property
+    def n_steps(self) -> int:
+        """Control steps of the plan in force."""
+    @property
+    def step_index(self) -> int:
+        """The control step the next tick takes."""
+    @property
+    def pattern(self) -> PatternSample:
+        """The generator sample in force (before the first tick: the one it will consume)."""
+    @property
+    def targets(self) -> Targets | None:
+        """The targets of the last tick (None before the first)."""
+    @property
+    def output(self) -> ControlOutput:
+        """The controller's output of the last tick."""
+    @property
+    def robot(self) -> Robot:
+        """The robot walked."""
+    @property
+    def config(self) -> Any:
+        """The configuration (None for :meth:`from_arrays`)."""
+    @property
+    def plan(self) -> Any:
+        """The plan walked (the last replanned one)."""
+    @property
+    def zmp_reference(self) -> _F64:
+        """The ZMP reference in force, (N_g, 2) [m]."""
+    @property
+    def known_momentum(self) -> dict[str, _F64] | None:
+        """The known (predicted) momentum in force: ``zmp_offset``, ``ham``, ``ham_rate``
+        (N_g, 2) each; None without."""
+    @property
+    def prediction(self) -> dict[str, Any]:
+        """How the plan's prediction settled: ``passes``, ``changes`` (m, one per pass)."""
+    @property
+    def replans(self) -> list[dict[str, Any]]:
+        """The replans taken: {time, sample, start, rebased, reason}."""
+    @property
+    def timing(self) -> dict[str, float]:
+        """Where the walker's wall time went [s]: setup_s, prediction_s, reach_s, generator_s,
+        controller_s, replan_s."""
+    def copy(self) -> Walker:
+        """An independent copy (its own state)."""
+    def __copy__(self) -> Walker: ...
+
+def run_walk(
+    walker: Walker,
+    simulator: Simulator,
+    *,
+    progress: Callable[[int, int], bool | None] | None = None,
+    replan: Callable[[dict[str, Any]], Any] | None = None,
+) -> dict[str, Any]:
+    """Runs ``walker`` in ``simulator`` (the same model and period) from the plan's standing
+    start to its end, a fall (``fell_at``, ``stop_reason``) or ``progress(done, total)``
+    returning False (called every simulated second); use :func:`gzmp.run`. Returns
+    ``channels`` (name → (N, *shape) array, :func:`walk_channels`) and the summary: ``dt``,
+    ``effort_clamped``, ``limit_excess`` (n_joints,), ``max_base_residual``, ``fell_at``,
+    ``stop_reason``, ``timing`` (total_s, setup_s, prediction_s, reach_s, generator_s,
+    controller_s, simulator_s, replan_s), ``replans``.
+
+    ``replan(state)`` is called at every generator sample k before the walker consumes it,
     with ``state`` = {``sample``: k, ``time`` [s], ``com`` (3,) and ``com_velocity`` (3,)
-    measured, ``zmp`` (2,) measured in the last step (NaN without contact), ``pattern`` (nx,)
-    the generator's state X(k), ``error_sum`` (2,), ``ratio`` (simulator steps per sample)}. It
-    returns None (keep the plan) or a new tail {``start``: first generator sample replaced
-    (>= k; earlier is the past and an error), ``zmp_ref`` (M, 2), ``left``/``right``
-    (FootTrajectory from simulator step start · ratio, M · ratio samples), ``zmp_offset``,
-    ``ham_known``, ``ham_known_rate`` (M, 2; required when the walk has them), ``state``
-    (nx,) to re-base the pattern (start = k only), ``reason`` (str, logged)}. The loop splices
-    it into its plan and hands it to the generator through ``replace`` and ``truncate``: the
-    pattern state goes on (COM and HAM continuous). An exception in the callback stops the walk
-    and is raised."""
+    measured, ``zmp`` (2,) measured in the last step (NaN without contact), ``pattern`` (nx,),
+    ``error_sum`` (2,), ``ratio``, ``dt``}; it returns None, a replan (as
+    :meth:`Walker.replan` takes: ``{"plan", "reason", "rebase"}`` or a sampled tail) or a list
+    of them, best first — the walker takes the first it accepts (a single one it refuses is an
+    error; several all refused keep the plan) and ``replan.accepted(index)`` is called when
+    the callback has that method. An exception in a callback stops the walk and is raised."""
+
+def walk_channels() -> list[dict[str, Any]]:
+    """Every channel of a walk's log, from the Rust log: ``name``, ``shape`` per step (``nq``,
+    ``nv``, ``n_joints`` or a number), ``unit``, ``doc``, ``dtype``."""
+
+def defaults() -> dict[str, dict[str, Any]]:
+    """Every default of gzmp, owned once in Rust: ``generator`` (:class:`Generator`'s),
+    ``simulator`` (:class:`Simulator`'s), ``walk`` (the online walk's and its closed loop's,
+    the fall criteria included) and ``controller`` (:func:`controller_defaults`)."""
 
 def _panic_for_tests(message: str) -> None:
     """Panics inside the Rust guard; raises ``InternalError`` (for the tests)."""

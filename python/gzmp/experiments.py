@@ -75,6 +75,7 @@ def configuration(name: str, base: Config | None = None, **overrides: Any) -> Co
     cfg = base.with_overrides({**EXPERIMENTS[name], **keys, "name": name})
     return cfg.experiment()
 
+
 PAPER_COM_HEIGHT = 0.30
 """[m] The constant COM height z_c of the paper's section II (Figs. 2–3)."""
 

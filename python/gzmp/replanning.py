@@ -66,6 +66,8 @@ NOTICE = 3.0
 before its touchdown: the preview controller then re-plans the COM with its ZMP near the
 reference. With less notice it asked for ZMP excursions of 20 cm on Talos (z_c = 0.88 m, 0.65 s
 before touchdown), and the swing lands as planned instead, the new footholds after it."""
+
+
 @dataclass(frozen=True)
 class Stepping:
     """Settings of the capture-point stepping (module docstring).

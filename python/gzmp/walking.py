@@ -219,9 +219,7 @@ class Walk:
         ``urdf`` (the URDF's text), ``joint_names``, ``lower``/``upper``/``effort`` (n_joints,)."""
         self.extra: dict[str, Any] = dict(extra or {})
         """What the runner adds: ``prediction`` (passes, changes), ``pattern_ham_max``."""
-        self.metrics: dict[str, Any] = (
-            dict(metrics) if metrics is not None else self._metrics()
-        )
+        self.metrics: dict[str, Any] = dict(metrics) if metrics is not None else self._metrics()
         """The numbers of ``results.json`` (errors in m, angles in degrees; :meth:`_metrics`)."""
 
     # -------------------------------------------------------------- access
@@ -285,7 +283,9 @@ class Walk:
             from gzmp import config as configuration
 
             data = {k: v for k, v in self.config_dict.items() if k != "source"}
-            self._config = configuration.from_dict(data, source=self.config_dict.get("source", "<walk>"))
+            self._config = configuration.from_dict(
+                data, source=self.config_dict.get("source", "<walk>")
+            )
         return self._config
 
     @property
@@ -329,16 +329,25 @@ class Walk:
             e = zmp[sel] - ref[sel]
             return float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if sel.any() else math.nan
 
-        joints = self.robot.get("joint_names") or [f"joint {i}" for i in range(len(s["effort_clamped"]))]
+        joints = self.robot.get("joint_names") or [
+            f"joint {i}" for i in range(len(s["effort_clamped"]))
+        ]
         timing = dict(s.get("timing", {}))
         wall = timing.get("total_s", math.nan)
-        nan = math.nan
+        if ok.any():
+            rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+            p99 = [float(x) for x in np.percentile(abs_err, 99, axis=0)]
+            peak = [float(x) for x in abs_err.max(axis=0)]
+            margin = float(np.nanmin(c["support_polygon_distance"]))
+        else:  # never in contact: nothing measured
+            rms, p99, peak, margin = math.nan, [math.nan] * 2, [math.nan] * 2, math.nan
+        period = disturbance.get("period") if disturbance.get("amplitude") else None
         out: dict[str, Any] = {
             "robot": self.robot.get("name", cfg.get("robot", {}).get("urdf")),
-            "zmp_error_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))) if ok.any() else nan,
-            "zmp_error_p99_m": [float(x) for x in np.percentile(abs_err, 99, axis=0)] if ok.any() else [nan, nan],
-            "zmp_error_max_m": [float(x) for x in abs_err.max(axis=0)] if ok.any() else [nan, nan],
-            "support_margin_min_m": float(np.nanmin(c["support_polygon_distance"])) if ok.any() else nan,
+            "zmp_error_rms_m": rms,
+            "zmp_error_p99_m": p99,
+            "zmp_error_max_m": peak,
+            "support_margin_min_m": margin,
             "com_error_rms_m": float(np.sqrt(np.mean(np.sum(com_err**2, axis=1)))),
             "com_error_max_m": float(np.abs(com_err).max()),
             "base_tilt_max_deg": float(np.degrees(np.max(c["tilt"]))),
@@ -348,7 +357,7 @@ class Walk:
             "stop_reason": s["stop_reason"],
             "outside_support_max_s": _longest_outside(t, c["support_polygon_distance"]),
             "simulated_s": simulated,
-            "planned_s": self.plan_dict.get("duration", nan),
+            "planned_s": self.plan_dict.get("duration", math.nan),
             "wall_s": wall,
             "real_time_factor": simulated / wall if wall and wall > 0 else None,
             "timing": timing,
@@ -360,8 +369,8 @@ class Walk:
                 j: float(x) for j, x in zip(joints, s["limit_excess"], strict=True) if x > 1e-3
             },
             "seed": disturbance.get("seed"),
-            "disturbance_period_s": disturbance.get("period") if disturbance.get("amplitude") else None,
-        }  # fmt: skip
+            "disturbance_period_s": period,
+        }
         if "pattern_ham_max" in self.extra:
             out["pattern_ham_max"] = self.extra["pattern_ham_max"]
         if self.extra.get("prediction"):
@@ -544,7 +553,7 @@ def run(
     known = walker.known_momentum
     gen = parts["generator"]
     offset = None if known is None else known["zmp_offset"]
-    pattern = gen.run(parts["zmp_ref"], zmp_offset=offset)  # the open-loop pattern planned
+    pattern = gen.run(walker.zmp_reference, zmp_offset=offset)  # the plan's open-loop pattern
     extra: dict[str, Any] = {"pattern_ham_max": float(np.abs(pattern.ham).max())}
     prediction = walker.prediction
     if prediction["passes"]:

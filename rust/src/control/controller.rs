@@ -593,10 +593,9 @@ impl Controller {
         let (rot_d, omega_d, omega_dot_d) = targets.base;
         let (base_now, base_velocity, base_bias) = &now.base;
         let base_error = log3(&(rot_d * base_now.rot.transpose()));
-        let base_acc = omega_dot_d
-            + (omega_d - base_velocity.ang) * s.base.kv
-            + base_error * s.base.kp
-            - base_bias.ang;
+        let base_acc =
+            omega_dot_d + (omega_d - base_velocity.ang) * s.base.kv + base_error * s.base.kp
+                - base_bias.ang;
         let mut foot_errors = [[0.0; 6]; 2];
         kkt.add_task(
             &self.base_jacobian[3 * nv..6 * nv],

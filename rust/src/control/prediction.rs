@@ -380,7 +380,8 @@ pub fn settle(
             for k in 0..m {
                 let w = blend_weight(k, blend);
                 for a in 0..2 {
-                    new_offset[k][a] = p.zmp_offset[k][a] + w * (new_offset[k][a] - p.zmp_offset[k][a]);
+                    new_offset[k][a] =
+                        p.zmp_offset[k][a] + w * (new_offset[k][a] - p.zmp_offset[k][a]);
                     ham[k][a] = p.ham[k][a] + w * (ham[k][a] - p.ham[k][a]);
                     ham_rate[k][a] = p.ham_rate[k][a] + w * (ham_rate[k][a] - p.ham_rate[k][a]);
                 }

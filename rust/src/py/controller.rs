@@ -55,7 +55,10 @@ fn rotation(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyRes
     if defect > 1e-6 || m.determinant() < 0.0 {
         return Err(invalid(
             py,
-            format!("{name} is not a rotation matrix (‖RᵀR − I‖ = {defect:.2e}, det {:.3})", m.determinant()),
+            format!(
+                "{name} is not a rotation matrix (‖RᵀR − I‖ = {defect:.2e}, det {:.3})",
+                m.determinant()
+            ),
         ));
     }
     Ok(m)
@@ -75,7 +78,9 @@ fn motion(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResul
 }
 
 fn rows_of(m: &M3) -> Vec<f64> {
-    (0..3).flat_map(|r| (0..3).map(move |c| m[(r, c)])).collect()
+    (0..3)
+        .flat_map(|r| (0..3).map(move |c| m[(r, c)]))
+        .collect()
 }
 
 /// Where one sole must be: its frame's world placement, twist and classical acceleration
@@ -286,13 +291,22 @@ impl PyControlOutput {
     /// The accelerations v̇ the torques realise, (nv,).
     #[getter]
     fn acceleration<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        array(py, &self.inner.acceleration, &[self.inner.acceleration.len()])
+        array(
+            py,
+            &self.inner.acceleration,
+            &[self.inner.acceleration.len()],
+        )
     }
     /// Each foot's planned reaction (left, right): force, moment about the sole centre, world
     /// axes [N, N·m], (2, 6); zero for a swing foot.
     #[getter]
     fn wrenches<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let w: Vec<f64> = self.inner.wrenches.iter().flat_map(|f| f.to_array()).collect();
+        let w: Vec<f64> = self
+            .inner
+            .wrenches
+            .iter()
+            .flat_map(|f| f.to_array())
+            .collect();
         array(py, &w, &[2, 6])
     }
     /// The planned ZMP of the total reaction [m], (2,).

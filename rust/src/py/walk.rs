@@ -88,7 +88,6 @@ fn state_dict<'py>(py: Python<'py>, s: &WalkState<'_>) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
-
 /// Where a replan takes effect: the walker's next generator sample, its periods.
 #[derive(Debug, Clone, Copy)]
 pub struct TailAt {
@@ -170,7 +169,11 @@ pub fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>, at: TailAt) -> PyResult
     if let Some(plan) = d.get_item("plan")?.filter(|o| !o.is_none()) {
         let (k, gen_dt) = (at.sample, at.gen_dt);
         let zmp = plan
-            .call_method("zmp_reference", (gen_dt,), Some(&[("start", k)].into_py_dict(py)?))
+            .call_method(
+                "zmp_reference",
+                (gen_dt,),
+                Some(&[("start", k)].into_py_dict(py)?),
+            )
             .map_err(|e| invalid(py, format!("replan plan.zmp_reference: {e}")))?;
         let zmp_ref = to_rows::<2>(py, &zmp, "replan plan's ZMP reference", None)?;
         let feet = plan
@@ -385,16 +388,19 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
         match key.as_str() {
             "predicted" => w.predicted = flag(&key, &value)?,
             "feedback" => {
-                feedback = value.extract().map_err(|_| {
-                    invalid(py, "walk setting \"feedback\" must be a string".into())
-                })?
+                feedback = value
+                    .extract()
+                    .map_err(|_| invalid(py, "walk setting \"feedback\" must be a string".into()))?
             }
             "cutoff" => cutoff = number(&key, &value)?,
             "single_support_only" => single_support_only = flag(&key, &value)?,
             "prediction_tolerance" => w.prediction.tolerance = number(&key, &value)?,
             "prediction_passes" => {
                 w.prediction.max_passes = value.extract().map_err(|_| {
-                    invalid(py, "walk setting \"prediction_passes\" must be an integer >= 1".into())
+                    invalid(
+                        py,
+                        "walk setting \"prediction_passes\" must be an integer >= 1".into(),
+                    )
                 })?
             }
             "prediction_lead_in" => w.prediction.lead_in = number(&key, &value)?,
@@ -422,7 +428,9 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
             }
         }
     }
-    w.feedback = guarded(py, || ZmpFeedback::parse(&feedback, cutoff, single_support_only))?;
+    w.feedback = guarded(py, || {
+        ZmpFeedback::parse(&feedback, cutoff, single_support_only)
+    })?;
     guarded(py, || w.validate())?;
     Ok(w)
 }
@@ -458,7 +466,6 @@ pub fn py_support_polygon<'py>(
     let flat: Vec<f64> = polygon.vertices().iter().flatten().copied().collect();
     array(py, &flat, &[polygon.vertices().len(), 2])
 }
-
 
 /// A Python replan callback in the Rust loop: `callback(state)` returns None, a replan (dict)
 /// or a list of alternatives ([`plan_tail`]); the one the walker takes is told to
@@ -545,7 +552,12 @@ pub fn py_walk_channels(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
 }
 
 /// A walk's log as a dict: `channels` {name: (N, *shape) array} and the summary.
-fn log_dict<'py>(py: Python<'py>, log: &WalkLog, nq: usize, nv: usize) -> PyResult<Bound<'py, PyDict>> {
+fn log_dict<'py>(
+    py: Python<'py>,
+    log: &WalkLog,
+    nq: usize,
+    nv: usize,
+) -> PyResult<Bound<'py, PyDict>> {
     let n = log.len;
     let channels = PyDict::new(py);
     for (info, data) in CHANNELS.iter().zip(log.channels.data()) {

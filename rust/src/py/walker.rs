@@ -38,9 +38,10 @@ impl PyWalker {
     /// The walker, or `ConcurrentUseError` while another thread is inside one of its methods.
     pub(crate) fn lock(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, Walker>> {
         self.inner.try_lock().map_err(|e| match e {
-            std::sync::TryLockError::Poisoned(_) => {
-                raise_internal(py, "the walker was poisoned by a panic in another thread".into())
-            }
+            std::sync::TryLockError::Poisoned(_) => raise_internal(
+                py,
+                "the walker was poisoned by a panic in another thread".into(),
+            ),
             std::sync::TryLockError::WouldBlock => in_use(py, "Walker"),
         })
     }
@@ -182,7 +183,12 @@ impl PyWalker {
     /// Starts (or restarts) the walk at the measured state: every state reset (the
     /// generator's queue and state, the controller's integrals and posture, time 0).
     #[pyo3(signature = (q, v = None))]
-    fn start(&self, py: Python<'_>, q: &Bound<'_, PyAny>, v: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn start(
+        &self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        v: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
         let mut w = self.lock(py)?;
         let (nq, nv) = (w.robot().model.nq, w.robot().model.nv);
         let q = to_vector(py, q, "q", nq)?;
@@ -240,7 +246,7 @@ impl PyWalker {
             d.set_item("plan", plan)?;
             d.into_any()
         };
-        if let Some(d) = request.cast::<PyDict>().ok() {
+        if let Ok(d) = request.cast::<PyDict>() {
             if let Some(r) = &reason {
                 d.set_item("reason", r)?;
             }
@@ -353,8 +359,7 @@ impl PyWalker {
     fn known_momentum<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let w = self.lock(py)?;
         let p = w.plan();
-        let (Some(d), Some(h), Some(hr)) = (&p.zmp_offset, &p.ham_known, &p.ham_known_rate)
-        else {
+        let (Some(d), Some(h), Some(hr)) = (&p.zmp_offset, &p.ham_known, &p.ham_known_rate) else {
             return Ok(None);
         };
         let out = PyDict::new(py);
@@ -432,4 +437,3 @@ impl PyWalker {
         ))
     }
 }
-

@@ -177,7 +177,7 @@ pub fn run(
             log.stop_reason = Some(why);
             break;
         }
-        if (n + 1) % second == 0 && !progress(n + 1, walker.len()) {
+        if (n + 1).is_multiple_of(second) && !progress(n + 1, walker.len()) {
             log.stop_reason = Some(format!("stopped at t = {:.3} s by the caller", t + dt));
             break;
         }

@@ -240,10 +240,7 @@ impl Walker {
                 passes: s.passes,
                 changes: s.changes.clone(),
             };
-            known = Some(Known {
-                q: s.q,
-                com: s.com,
-            });
+            known = Some(Known { q: s.q, com: s.com });
             plan.zmp_offset = Some(s.zmp_offset);
             plan.ham_known = Some(s.ham);
             plan.ham_known_rate = Some(s.ham_rate);
@@ -415,7 +412,10 @@ impl Walker {
             x0[..2].copy_from_slice(&self.plan.zmp_ref[0]);
             let online = generator.online_mut();
             online.reset(Some(&x0), [0.0; 2], true)?;
-            online.push(&self.plan.zmp_ref[..1], self.plan.zmp_offset.as_ref().map(|d| &d[..1]))?;
+            online.push(
+                &self.plan.zmp_ref[..1],
+                self.plan.zmp_offset.as_ref().map(|d| &d[..1]),
+            )?;
         }
         generator.step(None)
     }
@@ -490,7 +490,7 @@ impl Walker {
         }
         let done = self.done();
         let n = if done { self.len() - 1 } else { self.n };
-        if !done && n % self.ratio == 0 {
+        if !done && n.is_multiple_of(self.ratio) {
             let started = Instant::now();
             let single = self.plan.single_support(n);
             self.sample = Some(self.generator.step(feedback.value(single))?);
@@ -546,7 +546,7 @@ impl Walker {
 
     /// True when the next tick consumes a generator sample (a replan there takes effect at once).
     pub fn at_sample(&self) -> bool {
-        !self.done() && self.n % self.ratio == 0
+        !self.done() && self.n.is_multiple_of(self.ratio)
     }
 
     /// What a replanner sees before the next tick, from the measured state (q, v) and the ZMP
@@ -623,9 +623,9 @@ impl Walker {
             let t0 = Instant::now();
             let settled = self.predict_tail(&tail, rebase.as_deref())?;
             prediction_time = t0.elapsed().as_secs_f64();
-            let old = known.take().ok_or_else(|| {
-                Error::Internal("a predicted walk without its prediction".into())
-            })?;
+            let old = known
+                .take()
+                .ok_or_else(|| Error::Internal("a predicted walk without its prediction".into()))?;
             let nq = self.robot.model.nq;
             let mut q = old.q[..start * nq].to_vec();
             q.extend_from_slice(&settled.q);
@@ -675,10 +675,9 @@ impl Walker {
         let (p, s, ratio) = (&self.plan, tail.start, self.ratio);
         let front = |rows: &Option<Vec<[f64; 2]>>, new: Option<Vec<[f64; 2]>>| {
             new.map(|new| {
-                let mut out = rows.as_ref().map_or_else(
-                    || vec![[0.0; 2]; s - current],
-                    |r| r[current..s].to_vec(),
-                );
+                let mut out = rows
+                    .as_ref()
+                    .map_or_else(|| vec![[0.0; 2]; s - current], |r| r[current..s].to_vec());
                 out.extend(new);
                 out
             })
@@ -725,7 +724,9 @@ impl Walker {
         let old = |rows: &Option<Vec<[f64; 2]>>| -> Vec<[f64; 2]> {
             let rows = rows.as_deref().unwrap_or(&[]);
             let last = rows.last().copied().unwrap_or([0.0; 2]);
-            (k..k + m).map(|j| rows.get(j).copied().unwrap_or(last)).collect()
+            (k..k + m)
+                .map(|j| rows.get(j).copied().unwrap_or(last))
+                .collect()
         };
         let (offset, ham, ham_rate) = (
             old(&self.plan.zmp_offset),
@@ -769,7 +770,10 @@ impl Walker {
         let error_sum = online.error_sum();
         let state = rebase.map_or_else(|| online.state().to_vec(), <[f64]>::to_vec);
         online.reset(Some(&state), error_sum, true)?;
-        online.push(&plan.zmp_ref[start..], plan.zmp_offset.as_ref().map(|d| &d[start..]))?;
+        online.push(
+            &plan.zmp_ref[start..],
+            plan.zmp_offset.as_ref().map(|d| &d[start..]),
+        )?;
         let com_block = generator.gains().layout.com;
         let [a, b] = crate::pattern::layout::StateLayout::pair(com_block);
         let mut com = Vec::with_capacity(plan.len() - start);
