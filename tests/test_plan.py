@@ -200,8 +200,9 @@ def test_random_walks_and_replans_equal_the_numpy_step_plan(seed, n, replans) ->
         time[i] = t + rng.uniform(0.3, 1.0)
         t = time[i] + params["double_support"] * rng.choice([1.0, 1.0, 3.0, 6.0])
     plan = Plan(position, yaw, side, time, liftoff, **params)
+    at = 0.0
     for u, v in replans:
-        at = u * plan.duration
+        at = min(max(at, u * plan.duration), plan.duration)  # forward in time
         m = int(1 + 3 * v)
         poses = np.column_stack([np.cumsum(rng.uniform(0, 0.2, (m, 2)), axis=0), np.zeros(m)])
         stance = plan.stance_at(at, 0.1)
@@ -272,6 +273,9 @@ def test_bad_input_is_a_clear_error_naming_the_argument() -> None:
         plan.replanned(1.95, [[0.3, 0.06, 0.0]], touchdown=2.5)
     with pytest.raises(ReplanError, match="needs a foothold"):
         plan.replanned(2.4, np.zeros((0, 3)))
+    moved = plan.replanned(2.4, [[0.3, 0.06, 0.0]])
+    with pytest.raises(ReplanError, match=r"before this plan.s retarget of footstep 3 at 2\.4 s"):
+        moved.replanned(2.3, [[0.3, 0.06, 0.0]])
     assert issubclass(ReplanError, InvalidArgumentError)
 
 

@@ -900,8 +900,9 @@ class Plan:
         retargeted to ``poses[0]``, its touchdown moved to ``touchdown`` when given (after
         ``t``, within 1.5 times what was left of it); otherwise it lands as planned and
         ``poses`` follow. New steps take the nominal timing from the next lift-off.
-        :class:`~gzmp.errors.ReplanError` for a time outside the plan, non-finite poses, sides
-        that do not alternate, a bad touchdown or a swing left without a foothold."""
+        :class:`~gzmp.errors.ReplanError` for a time outside the plan or before one of its
+        retargets (plans are replanned forward in time), non-finite poses, sides that do not
+        alternate, a bad touchdown or a swing left without a foothold."""
     def to_dict(self) -> dict[str, Any]:
         """The plan as JSON-ready data: ``footsteps`` (lists ``position``, ``yaw``, ``side``,
         ``time``, ``liftoff`` with None for the initial feet), ``retargets`` (dicts) and the

@@ -81,9 +81,10 @@ impl Plan {
     /// [s] to go is retargeted to `poses[0]` (a [`Retarget`] records the old goal), its
     /// touchdown moved to `touchdown` when given (after `t`, within 1.5 times what was left of
     /// it); otherwise it lands as planned and `poses` follow it. New steps take the nominal
-    /// timing from the next lift-off. [`Error::Replan`] for a time outside the plan, non-finite
-    /// poses, sides that do not alternate from the next foot, a touchdown out of reach or a
-    /// swing left without a foothold.
+    /// timing from the next lift-off. [`Error::Replan`] for a time outside the plan or before one
+    /// of its retargets (a plan is replanned forward in time), non-finite poses, sides that do
+    /// not alternate from the next foot, a touchdown out of reach or a swing left without a
+    /// foothold.
     pub fn replanned(
         &self,
         t: f64,
@@ -102,6 +103,14 @@ impl Plan {
             return Err(replan_error!(
                 "poses (the replanned footholds) must be finite, got {:?} in row {i}",
                 poses[i]
+            ));
+        }
+        if let Some(r) = self.retargets.iter().find(|r| r.at > t + EPS_T) {
+            return Err(replan_error!(
+                "a replan at t = {t:?} s lies before this plan's retarget of footstep {} at \
+                 {:?} s: a plan is replanned forward in time",
+                r.footstep,
+                r.at
             ));
         }
         if !(min_swing_left.is_finite() && min_swing_left >= 0.0) {

@@ -306,6 +306,11 @@ fn a_replan_keeps_what_stands_and_names_what_it_cannot_take() {
     assert!(replan(2.4, &[[0.3, 0.06, 0.0]], None, Some(5.0)).contains("can move to"));
     assert!(replan(2.4, &[], None, None).contains("needs a foothold"));
     assert!(replan(1.9, &[[0.3, 0.06, 0.0]], None, Some(2.5)).contains("no swing"));
+    let moved = retargeted();
+    assert!(matches!(
+        moved.replanned(2.5, &[[0.3, 0.1, 0.0]], None, None, 0.0),
+        Err(Error::Replan(m)) if m.contains("forward in time")
+    ));
 }
 
 #[test]
