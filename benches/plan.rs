@@ -3,8 +3,12 @@
 //!
 //! * `feet/11s_1ms`: both soles (position, velocity, acceleration, yaw, rates, contact), 11,000
 //!   samples each.
-//! * `feet/11s_1ms_retargeted`: the same with a swing retargeted twice mid-air (the re-timed,
-//!   corrected swing evaluated through both retargets).
+//! * `feet_into/11s_1ms_reused`: the same into buffers kept from the last call (no allocation:
+//!   what a walker re-sampling its plan at a replan pays; the fresh allocation above page-faults
+//!   ~3.7 MB on every call).
+//! * `feet/5s_1ms_retargeted`: a walk replanned at 2.4 s and 2.55 s to two more steps (4.9 s),
+//!   its second swing retargeted twice mid-air (the re-timed, corrected swing evaluated through
+//!   both retargets).
 //! * `zmp_reference/11s_1ms`: the ZMP reference, 11,000 samples.
 //! * `foot_at/one_tick`: one sole at one time (what a per-tick evaluation costs).
 //!
@@ -66,7 +70,15 @@ fn curves(c: &mut Criterion) {
     group.bench_function("feet/11s_1ms", |b| {
         b.iter(|| black_box(plan.feet(black_box(0.001), 0).expect("feet")))
     });
-    group.bench_function("feet/11s_1ms_retargeted", |b| {
+    let mut buffers = plan.feet(0.001, 0).expect("feet");
+    group.bench_function("feet_into/11s_1ms_reused", |b| {
+        b.iter(|| {
+            plan.feet_into(black_box(0.001), 0, &mut buffers)
+                .expect("feet");
+            black_box(&buffers);
+        })
+    });
+    group.bench_function("feet/5s_1ms_retargeted", |b| {
         b.iter(|| black_box(retargeted.feet(black_box(0.001), 0).expect("feet")))
     });
     group.bench_function("zmp_reference/11s_1ms", |b| {

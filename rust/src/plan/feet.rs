@@ -198,28 +198,71 @@ struct Swing {
     z: [f64; 3],
 }
 
+/// One foot's footsteps: `first`, `first + 2`, … (`count` of them); their lift-offs increase.
+struct FootSteps {
+    first: usize,
+    count: usize,
+}
+
+impl FootSteps {
+    fn of(plan: &Plan, side: Side) -> Self {
+        let first = usize::from(plan.footsteps[0].side != side);
+        Self {
+            first,
+            count: (plan.footsteps.len() - first).div_ceil(2),
+        }
+    }
+
+    /// The footstep index of this foot's `j`-th.
+    fn footstep(&self, j: usize) -> usize {
+        self.first + 2 * j
+    }
+
+    /// True when this foot's `j`-th (j >= 1, a step) has lifted off by `t`.
+    fn lifted(&self, plan: &Plan, j: usize, t: f64) -> bool {
+        plan.footsteps[self.footstep(j)].liftoff_or_nan() - EPS_T <= t
+    }
+}
+
 impl Plan {
     /// The sole of `side` at time `t` [s]: standing at its newest foothold, or in the swing
     /// that runs over [lift-off − ε, touchdown − ε) (ε = [`EPS_T`]), retargets included.
     pub fn foot_at(&self, side: Side, t: f64) -> FootState {
-        let first = usize::from(self.footsteps[0].side != side);
-        // this foot's footsteps are first, first + 2, …; their lift-offs increase
-        let count = (self.footsteps.len() - first).div_ceil(2);
-        let lifted = |j: usize| self.footsteps[first + 2 * j].liftoff_or_nan() - EPS_T <= t;
+        let steps = FootSteps::of(self, side);
         // binary search for the last step j >= 1 of this foot that has lifted off (0: none)
-        let (mut lo, mut hi) = (1, count);
+        let (mut lo, mut hi) = (1, steps.count);
         while lo < hi {
             let mid = (lo + hi) / 2;
-            if lifted(mid) {
+            if steps.lifted(self, mid, t) {
                 lo = mid + 1;
             } else {
                 hi = mid;
             }
         }
-        let lifted = lo - 1;
-        let k = first + 2 * lifted;
+        self.foot_on(steps.footstep(lo - 1), lo > 1, t)
+    }
+
+    /// The sole of `side` at increasing times `t`, appended to `out` (the step found by walking
+    /// on from the last one; equal to [`Plan::foot_at`]).
+    pub(super) fn sample_foot(&self, side: Side, t: impl Iterator<Item = f64>, out: &mut FootPlan) {
+        let steps = FootSteps::of(self, side);
+        let mut j = 0;
+        for t in t {
+            if j > 0 && !steps.lifted(self, j, t) {
+                j = 0; // not increasing (or NaN): start over
+            }
+            while j + 1 < steps.count && steps.lifted(self, j + 1, t) {
+                j += 1;
+            }
+            out.push(&self.foot_on(steps.footstep(j), j > 0, t));
+        }
+    }
+
+    /// The sole at `t` on or over footstep `k` (its newest lifted; `swung`: k is a step, not
+    /// an initial foot).
+    fn foot_on(&self, k: usize, swung: bool, t: f64) -> FootState {
         let f = &self.footsteps[k];
-        if lifted == 0 || t >= f.touchdown - EPS_T {
+        if !swung || t >= f.touchdown - EPS_T {
             return FootState {
                 position: [f.position[0], f.position[1], 0.0],
                 yaw: f.yaw,

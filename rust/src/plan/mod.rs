@@ -485,7 +485,8 @@ impl Plan {
     pub fn zmp_reference_into(&self, dt: f64, start: usize, out: &mut Vec<[f64; 2]>) -> Result<()> {
         let range = self.range(dt, start)?;
         out.clear();
-        out.extend(range.map(|k| self.zmp_at(k as f64 * dt)));
+        out.reserve(range.len());
+        zmp::sample(&self.knots, range.map(|k| k as f64 * dt), out);
         Ok(())
     }
 
@@ -503,9 +504,7 @@ impl Plan {
         for (foot, side) in out.iter_mut().zip([Side::Left, Side::Right]) {
             foot.clear();
             foot.reserve(range.len());
-            for k in range.clone() {
-                foot.push(&self.foot_at(side, k as f64 * dt));
-            }
+            self.sample_foot(side, range.clone().map(|k| k as f64 * dt), foot);
         }
         Ok(())
     }

@@ -130,6 +130,9 @@ fn the_zmp_reference_has_kajitas_knots_and_stays_in_the_support() {
         let jump = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
         assert!(jump <= hop * dt / 0.15 * (1.0 + 1e-9), "{jump}");
     }
+    for (k, p) in zmp.iter().enumerate() {
+        assert_eq!(*p, plan.zmp_at(k as f64 * dt), "sampled as evaluated, {k}");
+    }
     let tail = plan.zmp_reference(dt, 2000).unwrap();
     assert_eq!(&zmp[2000..], &tail[..]);
     assert!(plan.zmp_reference(dt, 2200).unwrap().is_empty());

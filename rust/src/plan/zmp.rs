@@ -65,7 +65,6 @@ pub(super) fn knots(footsteps: &[Footstep], params: &PlanParams) -> Vec<(f64, [f
 /// The piecewise-linear curve through `knots` at `t`, held before the first and after the last
 /// knot: numpy's `interp` (same cases, same operations, so the same bits).
 pub(super) fn interpolate(knots: &[(f64, [f64; 2])], t: f64) -> [f64; 2] {
-    let n = knots.len();
     if t.is_nan() {
         return [t; 2];
     }
@@ -73,7 +72,34 @@ pub(super) fn interpolate(knots: &[(f64, [f64; 2])], t: f64) -> [f64; 2] {
         return knots[0].1;
     }
     // the last knot at or before t
-    let j = knots.partition_point(|k| k.0 <= t) - 1;
+    between(knots, knots.partition_point(|k| k.0 <= t) - 1, t)
+}
+
+/// [`interpolate`] at increasing times `t`, the knot found by walking on from the last one.
+pub(super) fn sample(
+    knots: &[(f64, [f64; 2])],
+    t: impl Iterator<Item = f64>,
+    out: &mut Vec<[f64; 2]>,
+) {
+    let mut j = 0;
+    for t in t {
+        if t.is_nan() || t < knots[0].0 {
+            out.push(interpolate(knots, t));
+            continue;
+        }
+        if knots[j].0 > t {
+            j = 0; // not increasing: start over
+        }
+        while j + 1 < knots.len() && knots[j + 1].0 <= t {
+            j += 1;
+        }
+        out.push(between(knots, j, t));
+    }
+}
+
+/// The curve at `t` from knot `j`, the last at or before `t`.
+fn between(knots: &[(f64, [f64; 2])], j: usize, t: f64) -> [f64; 2] {
+    let n = knots.len();
     if j == n - 1 || knots[j].0 == t {
         return knots[j].1;
     }
