@@ -209,3 +209,37 @@ def test_cross_field_mistakes_name_the_file() -> None:
     )
     with pytest.raises(ConfigError, match=r"w\.toml: track_ham needs a HAM target"):
         cfg.experiment()
+
+
+def test_every_default_is_owned_by_rust_and_accepted_by_the_schema() -> None:
+    """gzmp.defaults() is the one source: the schema's defaults are its values, and every key
+    of its generator/walk tables is a key of the configuration file."""
+    import dataclasses
+
+    from gzmp import config as configuration
+    from gzmp._gzmp import defaults
+
+    d = defaults()
+    cfg = configuration.from_dict({})
+    generator = {f.name: f.default for f in dataclasses.fields(configuration.GeneratorConfig)}
+    for key, value in d["generator"].items():
+        if key in ("com_height", "gravity"):  # the robot's, in a configuration
+            assert generator[key] is None
+        else:
+            assert generator[key] == value, key
+    walk = dataclasses.asdict(cfg.walk)
+    for key, value in d["walk"].items():
+        assert walk[key] == value, key
+    # a file that spells every default out is the default configuration
+    spelled = configuration.from_dict(
+        {"generator": {k: v for k, v in d["generator"].items() if k not in ("com_height",
+                                                                           "gravity")},
+         "walk": d["walk"], "controller": {k: list(v) if isinstance(v, tuple) else v
+                                           for k, v in d["controller"].items()}}
+    )  # fmt: skip
+    assert spelled.walk == cfg.walk and spelled.generator == cfg.generator
+    # the Generator without a robot takes the same numbers
+    gen = gzmp.Generator("table_cart")
+    assert gen.dt == d["generator"]["dt"] and gen.com_height == d["generator"]["com_height"]
+    sim = d["simulator"]
+    assert sim["iterations"] == 4 and d["walk"]["sim_iterations"] == 1  # the walk's own choice

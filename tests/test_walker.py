@@ -5,6 +5,7 @@ nothing; one Walker, one thread."""
 from __future__ import annotations
 
 import json
+import sys
 import threading
 
 import numpy as np
@@ -225,8 +226,15 @@ def test_tick_releases_the_gil(config):
         for _ in range(3000):
             walker.tick(q0, v0)
 
-    counted, seconds = ticks_during(ticks)
-    assert counted >= 0.3 * seconds / 0.001, (counted, seconds)
+    # With a 1 s switch interval the loop's own bytecode never hands the GIL over: the counter
+    # runs only while tick releases it.
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1.0)
+    try:
+        counted, seconds = ticks_during(ticks)
+    finally:
+        sys.setswitchinterval(interval)
+    assert counted >= 5, (counted, seconds)
 
 
 def test_the_log_round_trips_through_its_file(walked, tmp_path):

@@ -114,6 +114,33 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0 if not m["fell"] else 3
 
 
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in value) + "]"
+    return repr(value)
+
+
+def _defaults(args: argparse.Namespace) -> int:
+    from gzmp._gzmp import defaults
+    from gzmp.errors import InvalidArgumentError
+
+    tables = defaults()
+    if args.table is not None:
+        if args.table not in tables:
+            raise InvalidArgumentError(f"unknown table {args.table!r}; known: {', '.join(tables)}")
+        tables = {args.table: tables[args.table]}
+    for name, table in tables.items():
+        print(f"[{name}]")
+        for key, value in table.items():
+            print(f"{key} = {_toml_value(value)}" if value is not None else f"# {key}: unset")
+        print()
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     import json
 
@@ -306,6 +333,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_progress(sim)
     _add_animation(sim)
     sim.set_defaults(func=_simulate)
+
+    dfl = sub.add_parser(
+        "defaults",
+        help="print gzmp's defaults (generator, simulator, walk, controller)",
+        description="Print every default of gzmp as TOML tables — the values a configuration "
+        "file's unset keys take (the [generator], [walk] and [controller] tables; [simulator] "
+        "is gzmp.Simulator's own). They are owned once, in Rust (gzmp.defaults()).",
+    )
+    dfl.add_argument("table", nargs="?", default=None, help="one table only")
+    dfl.set_defaults(func=_defaults)
 
     ben = sub.add_parser(
         "bench",

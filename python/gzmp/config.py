@@ -237,6 +237,11 @@ class WalkConfig:
     stepping: bool = False  # capture-point stepping: move the next foothold to catch a push
     prediction_passes: int = _WALK["prediction_passes"]  # most predictions of the fixed point
     prediction_tolerance: float = _WALK["prediction_tolerance"]  # [m] it settles below this
+    prediction_lead_in: float = _WALK["prediction_lead_in"]  # [s] a replan's on the path walked
+    prediction_blend: float = _WALK["prediction_blend"]  # [s] a replan's momentum blended in
+    initial_penetration: float = _WALK["initial_penetration"]  # [m] soles sunk at the start
+    fall_height_ratio: float = _WALK["fall_height_ratio"]  # fell: COM below this × com_height
+    fall_tilt: float = _WALK["fall_tilt"]  # [rad] fell: the base tilted further
 
     def __post_init__(self) -> None:
         _require(
@@ -279,6 +284,12 @@ class WalkConfig:
             "prediction_tolerance",
             f"must be positive [m], got {self.prediction_tolerance}",
         )
+        for key in ("prediction_lead_in", "prediction_blend", "initial_penetration"):
+            value = getattr(self, key)
+            _require(value >= 0.0, key, f"must be >= 0, got {value}")
+        for key in ("fall_height_ratio", "fall_tilt"):
+            value = getattr(self, key)
+            _require(value > 0.0, key, f"must be positive, got {value}")
 
     def walker_settings(self) -> dict[str, Any]:
         """The settings of :class:`gzmp.Walker` (``defaults()["walk"]``'s walker keys)."""
@@ -289,6 +300,11 @@ class WalkConfig:
             "single_support_only": self.single_support_only,
             "prediction_passes": self.prediction_passes,
             "prediction_tolerance": self.prediction_tolerance,
+            "prediction_lead_in": self.prediction_lead_in,
+            "prediction_blend": self.prediction_blend,
+            "initial_penetration": self.initial_penetration,
+            "fall_height_ratio": self.fall_height_ratio,
+            "fall_tilt": self.fall_tilt,
             "outside_support_limit": self.outside_support_limit,
         }
 

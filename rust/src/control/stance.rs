@@ -119,6 +119,57 @@ pub struct StanceSolver {
     projected: DVector<f64>,
     rhs: DVector<f64>,
     next: Vec<f64>,
+    /// Cholesky factors (lower) of J Jᵀ + μ I (the task step) and of J Jᵀ (the projector).
+    damped: DMatrix<f64>,
+    undamped: DMatrix<f64>,
+    /// J with the columns of the joints at a limit zeroed (the posture's projector), and its
+    /// J Jᵀ.
+    free_jac: DMatrix<f64>,
+    free_normal: DMatrix<f64>,
+}
+
+/// The lower Cholesky factor of `a + shift I` (symmetric positive definite, n × n) into `l`,
+/// in place and without allocating; false when it is not positive definite.
+fn cholesky_into(a: &DMatrix<f64>, shift: f64, l: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)] + shift;
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        l[(j, j)] = d;
+        for i in j + 1..n {
+            let mut x = a[(i, j)];
+            for k in 0..j {
+                x -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = x / d;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place (`l` from [`cholesky_into`]).
+fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut x = b[i];
+        for k in 0..i {
+            x -= l[(i, k)] * b[k];
+        }
+        b[i] = x / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut x = b[i];
+        for k in i + 1..n {
+            x -= l[(k, i)] * b[k];
+        }
+        b[i] = x / l[(i, i)];
+    }
 }
 
 /// Largest change of one coordinate in a Newton step [rad or m] (a trust region).
@@ -163,6 +214,10 @@ impl StanceSolver {
             projected: DVector::zeros(TASK_ROWS),
             rhs: DVector::zeros(TASK_ROWS),
             next: vec![0.0; model.nq],
+            damped: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
+            undamped: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
+            free_jac: DMatrix::zeros(TASK_ROWS, nv),
+            free_normal: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
         })
     }
 
@@ -296,34 +351,61 @@ impl StanceSolver {
                 break;
             }
             self.jacobian(model, q);
-            // (J Jᵀ + μ I)
+            // (J Jᵀ + μ I) = L Lᵀ
             let mu = 1e-10 + 1e-6 * norm * norm;
             self.normal.gemm(1.0, &self.jac, &self.jac.transpose(), 0.0);
-            for i in 0..TASK_ROWS {
-                self.normal[(i, i)] += mu;
-            }
-            let Some(chol) = self.normal.clone().cholesky() else {
+            if !cholesky_into(&self.normal, mu, &mut self.damped) {
                 return Err(StanceFailure {
                     residual: norm,
                     at_limits: self.at_limits(model, q),
                     iterations: it,
                 });
-            };
+            }
             // Task step Jᵀ y with (J Jᵀ + μ) y = −r.
             self.rhs.copy_from(&self.r);
             self.rhs.neg_mut();
-            chol.solve_mut(&mut self.rhs);
+            cholesky_solve(&self.damped, &mut self.rhs);
             self.step.gemv(1.0, &self.jac.transpose(), &self.rhs, 0.0);
             if with_posture {
-                // Posture error on the joints, projected on the tasks' null space: e − Q Qᵀ e
-                // with Q an orthonormal basis of a space holding the rows of J (QR of Jᵀ), so
-                // that the posture never pulls on the tasks.
+                // Posture error on the joints, projected on the tasks' null space:
+                // e − Jᵀ (J Jᵀ)⁻¹ J e, so that the posture never pulls on the tasks (J of the
+                // projected error is zero to round-off: the factor is of J Jᵀ itself, undamped;
+                // an orthonormal basis of the rows — QR of Jᵀ — where J Jᵀ is singular). A joint
+                // at a limit is left where it is by the posture (its column out of the
+                // projector): pushed on through the null space, it would be clamped back every
+                // iteration, the tasks perturbed by the clamp, and the solve never settle.
                 difference(model, q, &self.posture, self.posture_error.as_mut_slice());
                 self.posture_error.rows_mut(0, 6).fill(0.0);
-                let basis = self.jac.transpose().qr().q();
-                self.projected
-                    .gemv(1.0, &basis.transpose(), &self.posture_error, 0.0);
-                self.posture_error.gemv(-1.0, &basis, &self.projected, 1.0);
+                let mut limited = false;
+                self.free_jac.copy_from(&self.jac);
+                for b in &model.bodies {
+                    if let JointKind::Revolute { .. } = b.kind {
+                        let x = q[b.idx_q];
+                        if x <= b.lower || x >= b.upper {
+                            limited = true;
+                            self.posture_error[b.idx_v] = 0.0;
+                            self.free_jac.column_mut(b.idx_v).fill(0.0);
+                        }
+                    }
+                }
+                let (jac, normal) = if limited {
+                    self.free_normal
+                        .gemm(1.0, &self.free_jac, &self.free_jac.transpose(), 0.0);
+                    (&self.free_jac, &self.free_normal)
+                } else {
+                    (&self.jac, &self.normal)
+                };
+                if cholesky_into(normal, 0.0, &mut self.undamped) {
+                    self.projected.gemv(1.0, jac, &self.posture_error, 0.0);
+                    cholesky_solve(&self.undamped, &mut self.projected);
+                    self.posture_error
+                        .gemv(-1.0, &jac.transpose(), &self.projected, 1.0);
+                } else {
+                    let basis = jac.transpose().qr().q();
+                    self.projected
+                        .gemv(1.0, &basis.transpose(), &self.posture_error, 0.0);
+                    self.posture_error.gemv(-1.0, &basis, &self.projected, 1.0);
+                }
                 if norm <= tolerance && self.posture_error.amax() <= POSTURE_TOLERANCE {
                     return Ok(StanceSolution {
                         iterations: it,
