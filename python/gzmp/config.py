@@ -305,7 +305,10 @@ class WalkConfig:
             "initial_penetration": self.initial_penetration,
             "fall_height_ratio": self.fall_height_ratio,
             "fall_tilt": self.fall_tilt,
-            "outside_support_limit": self.outside_support_limit,
+            # a walk that steps away from its plan falls when a link other than the feet
+            # touches the ground; one that follows it when its ZMP leaves the planned support
+            "outside_support_limit": None if self.stepping else self.outside_support_limit,
+            "fall_links": self.stepping,
         }
 
 

@@ -408,6 +408,7 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
             "initial_penetration" => w.initial_penetration = number(&key, &value)?,
             "fall_height_ratio" => w.fall.height_ratio = number(&key, &value)?,
             "fall_tilt" => w.fall.tilt = number(&key, &value)?,
+            "fall_links" => w.fall.links = flag(&key, &value)?,
             "outside_support_limit" => {
                 w.fall.support_limit = if value.is_none() {
                     None
@@ -422,7 +423,7 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
                         "unknown walk setting {other:?}; known: predicted, feedback, cutoff, \
                          single_support_only, prediction_tolerance, prediction_passes, \
                          prediction_lead_in, prediction_blend, initial_penetration, \
-                         fall_height_ratio, fall_tilt, outside_support_limit"
+                         fall_height_ratio, fall_tilt, fall_links, outside_support_limit"
                     ),
                 ))
             }

@@ -11,6 +11,7 @@
 //! * [`reach`]: a plan checked against the robot's kinematics.
 //! * [`replan`]: new footsteps mid-walk (plan tails, the replanner hook).
 
+pub mod adapt;
 pub mod fall;
 pub mod feedback;
 pub mod log;

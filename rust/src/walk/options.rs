@@ -59,8 +59,13 @@ pub struct FallSettings {
     /// … or when the base tilts by more than this from its nominal orientation [rad].
     pub tilt: f64,
     /// … or when the measured ZMP stays off the planned support polygon (or contact is lost)
-    /// for longer than this [s]; `None`: not checked.
+    /// for longer than this [s]; `None`: not checked (right for a walk that adapts its steps,
+    /// whose support is not the planned one).
     pub support_limit: Option<f64>,
+    /// … or when a link other than the feet touches the ground (its collision shapes' lowest
+    /// point below z = 0, checked every [`super::fall::CLEARANCE_PERIOD`] steps): the physical
+    /// criterion of a walk that adapts its steps.
+    pub links: bool,
 }
 
 impl Default for FallSettings {
@@ -69,6 +74,7 @@ impl Default for FallSettings {
             height_ratio: 0.7,
             tilt: 0.7,
             support_limit: Some(0.1),
+            links: false,
         }
     }
 }

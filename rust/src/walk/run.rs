@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::invalid;
 use crate::sim::Simulator;
 
-use super::fall::{tilt, FallDetector};
+use super::fall::{tilt, Clearance, FallDetector, CLEARANCE_PERIOD};
 use super::log::{StepRecord, WalkLog};
 use super::replan::Replanner;
 use super::support::Polygon;
@@ -62,6 +62,7 @@ pub fn run(
         fall.support_limit,
         dt,
     );
+    let clearance = fall.links.then(|| Clearance::of(&robot));
     let mut data = Data::new(model);
     let second = (1.0 / dt).round().max(1.0) as usize;
     let size = robot.soles[0].size;
@@ -176,6 +177,19 @@ pub fn run(
             log.fell_at = Some(at);
             log.stop_reason = Some(why);
             break;
+        }
+        if let Some(c) = clearance
+            .as_ref()
+            .filter(|_| n.is_multiple_of(CLEARANCE_PERIOD))
+        {
+            if let Some((link, z)) = c.touching(model, &data) {
+                log.fell_at = Some(t);
+                log.stop_reason = Some(format!(
+                    "fell at t = {t:.3} s: link {link:?} touched the ground ({:.1} mm below it)",
+                    -1e3 * z
+                ));
+                break;
+            }
         }
         if (n + 1).is_multiple_of(second) && !progress(n + 1, walker.len()) {
             log.stop_reason = Some(format!("stopped at t = {:.3} s by the caller", t + dt));
