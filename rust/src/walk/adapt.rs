@@ -139,10 +139,11 @@ fn solve_small(a: &mut [[f64; 3]; 3], b: &mut [f64; 3], n: usize) -> Option<[f64
         }
         a.swap(k, p);
         b.swap(k, p);
+        let pivot = a[k];
         for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
-            for j in k..n {
-                a[i][j] -= f * a[k][j];
+            let f = a[i][k] / pivot[k];
+            for (x, p) in a[i][k..n].iter_mut().zip(&pivot[k..n]) {
+                *x -= f * p;
             }
             b[i] -= f * b[k];
         }

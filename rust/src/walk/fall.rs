@@ -187,9 +187,11 @@ mod tests {
             length: 0.4,
         };
         // lying on its side: the radius below the axis
-        let lying =
-            *nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 1.5707963267948966)
-                .matrix();
+        let lying = *nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Vector3::y_axis(),
+            std::f64::consts::FRAC_PI_2,
+        )
+        .matrix();
         assert!((lowest_point(&cyl, &at(1.0, lying)) - 0.95).abs() < 1e-9);
         assert!((lowest_point(&cyl, &at(1.0, M3::identity())) - 0.8).abs() < 1e-12);
         assert_eq!(
