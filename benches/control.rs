@@ -17,6 +17,7 @@ use gzmp::dynamics::kinematics::{frame_placement, placements};
 use gzmp::dynamics::spatial::{Motion, Se3, M3, V3};
 use gzmp::dynamics::Data;
 use gzmp::pattern::{Generator, GeneratorConfig, ModelKind};
+use gzmp::plan::{bump, min_jerk};
 use gzmp::robot::Robot;
 use gzmp::sim::{SimSettings, Simulator};
 use gzmp::walk::{run, FootPlan, WalkPlan, WalkSettings, Walker};
@@ -68,7 +69,6 @@ fn controller_tick(c: &mut Criterion) {
 /// 1 s step; the COM advancing 0.075 m/s and swaying ±4 cm at 0.27 m.
 fn walk_like_plan() -> Vec<PlanPose> {
     let (dt, n) = (0.005, 2200);
-    let min_jerk = |s: f64| s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
     (0..n)
         .map(|k| {
             let t = k as f64 * dt;
@@ -79,8 +79,7 @@ fn walk_like_plan() -> Vec<PlanPose> {
                 let swings_done = if left { step / 2 } else { step.div_ceil(2) };
                 let moving = walk_t < 9.0 && (step % 2 == 1) == left;
                 let (dx, z) = if moving {
-                    let a = phase * (1.0 - phase);
-                    (0.15 * min_jerk(phase), 0.03 * 64.0 * a * a * a)
+                    (0.15 * min_jerk(phase)[0], 0.03 * bump(phase)[0])
                 } else {
                     (0.0, 0.0)
                 };
