@@ -139,7 +139,6 @@ fn on_the_ground(model: &Model, feet: &[gzmp::sim::Foot], mut q: Vec<f64>) -> Ve
 /// biped12 (knees bent), and G1 / Talos from `example-robot-data` when it is installed (see
 /// benches/compare_simulators.py for the set-up, the same there).
 pub fn sim_robots() -> Vec<SimRobot> {
-    use gzmp::sim::{Foot, Sole};
     let model = biped();
     let q0 = standing_pose(model.nq);
     let mut robots = vec![SimRobot::new(
@@ -155,6 +154,41 @@ pub fn sim_robots() -> Vec<SimRobot> {
         );
         return robots;
     };
+    robots.extend(humanoids(&dir));
+    robots
+}
+
+/// G1 and Talos from `example-robot-data`, for a test that needs them: missing, it fails
+/// unless `GZMP_ALLOW_MISSING_ROBOTS=1` (then it runs on biped12 only, with a note), so that
+/// the corpora are present wherever the tests run (CI installs them with `.[test]`).
+pub fn sim_robots_required() -> Vec<SimRobot> {
+    let model = biped();
+    let q0 = standing_pose(model.nq);
+    let mut robots = vec![SimRobot::new(
+        "biped12",
+        model,
+        vec!["l_foot".into(), "r_foot".into()],
+        q0,
+    )];
+    match example_robot_data() {
+        Some(dir) => robots.extend(humanoids(&dir)),
+        None if std::env::var("GZMP_ALLOW_MISSING_ROBOTS").as_deref() == Ok("1") => {
+            eprintln!(
+                "example-robot-data not found: G1 and Talos skipped (GZMP_ALLOW_MISSING_ROBOTS=1)"
+            )
+        }
+        None => panic!(
+            "example-robot-data not found (pip install example-robot-data, or set \
+             EXAMPLE_ROBOT_DATA to its robots folder; GZMP_ALLOW_MISSING_ROBOTS=1 runs without it)"
+        ),
+    }
+    robots
+}
+
+/// G1 and Talos standing on their feet (`dir`: the robots folder of example-robot-data).
+fn humanoids(dir: &std::path::Path) -> Vec<SimRobot> {
+    use gzmp::sim::{Foot, Sole};
+    let mut robots = Vec::new();
     let load = |path: &str| {
         let text = std::fs::read_to_string(dir.join(path)).expect("URDF readable");
         gzmp::dynamics::model_from_urdf_str(&text, &UrdfOptions::default()).expect("URDF loads")

@@ -191,6 +191,13 @@ impl Simulator {
         })
     }
 
+    /// The rapier side (world, multibody, colliders), for tests and benches that look inside
+    /// the physics (e.g. to run rapier's dense multibody reference); not a stable API.
+    #[doc(hidden)]
+    pub fn rapier_mut(&mut self) -> &mut RobotWorld {
+        &mut self.robot
+    }
+
     /// The model simulated.
     pub fn model(&self) -> &Model {
         &self.model
