@@ -4,6 +4,10 @@
 //! default), held by the implicit joint PD with kp = 10 rad⁻¹ × effort limit, kd = 0.025 s × kp,
 //! only the feet colliding — the set-up of `benches/compare_simulators.py`, which times MuJoCo
 //! beside it. Plus biped12 under the explicit PD kp 200, kd 5 of the tests (the earlier bench).
+//!
+//! `sim_step_implicit_pd` runs the vendored rapier's multibody on the kinematic tree (the
+//! simulator as shipped); `sim_step_implicit_pd_upstream` the same steps with upstream rapier's
+//! dense multibody (the vendored crate's `dense-reference`, kept for the tests): before / after.
 
 mod common;
 
@@ -12,9 +16,19 @@ use std::hint::black_box;
 use common::{biped, sim_robots, standing_pose};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use gzmp::sim::{Collisions, JointPd, SimSettings, Simulator};
+use rapier3d_f64::dynamics::MultibodyReference;
 
 fn implicit(c: &mut Criterion) {
-    let mut group = c.benchmark_group("sim_step_implicit_pd");
+    implicit_with(c, "sim_step_implicit_pd", MultibodyReference::Tree);
+    implicit_with(
+        c,
+        "sim_step_implicit_pd_upstream",
+        MultibodyReference::Unpatched,
+    );
+}
+
+fn implicit_with(c: &mut Criterion, name: &str, reference: MultibodyReference) {
+    let mut group = c.benchmark_group(name);
     for robot in sim_robots() {
         for iterations in [1, 4] {
             let settings = SimSettings {
@@ -25,6 +39,13 @@ fn implicit(c: &mut Criterion) {
             };
             let mut sim = Simulator::new(&robot.model, settings).expect("simulator");
             sim.reset(&robot.q0, None).expect("reset");
+            let world = sim.rapier_mut();
+            world
+                .world
+                .multibody_joints
+                .get_multibody_mut(world.multibody)
+                .expect("multibody")
+                .set_reference(reference);
             let target = robot.q0[7..].to_vec();
             let zeros = vec![0.0; target.len()];
             let pd = JointPd {

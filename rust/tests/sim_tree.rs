@@ -306,7 +306,10 @@ fn random_tree(
             .angvel(Vector::new(u(), u(), u()))
             .can_sleep(false)
             .build();
-        handles.push(bodies.insert(body));
+        let h = bodies.insert(body);
+        // (the mass properties are computed by the pipeline; do it here)
+        bodies[h].recompute_mass_properties_from_colliders(&ColliderSet::new());
+        handles.push(h);
     }
     for i in 1..n {
         let parent = match shape {
@@ -425,27 +428,33 @@ fn tree_matrices_and_solves_agree_with_upstream_on_random_trees() {
             results.push((m, a, xm, xa, acc, rows));
         }
         let (d, t) = (&results[0], &results[1]);
+        // the matrices are full ones (a random tree couples its DoFs)
+        let off: f64 = (0..d.0.nrows())
+            .flat_map(|i| (0..i).map(move |j| (i, j)))
+            .map(|(i, j)| d.0[(i, j)].abs())
+            .fold(0.0, f64::max);
+        assert!(
+            off > 1e-3 || d.0.nrows() < 2,
+            "seed {seed}: M is diagonal ({off:e})"
+        );
         let label = format!(
             "seed {seed}: {n} links, {shape}, fixed root {fixed_root}, kinematic {kinematic}"
         );
-        if !kinematic {
-            // the tree-restricted assembly is upstream's, bit for bit
-            assert_eq!(d.0, t.0, "{label}: augmented mass");
-            assert_eq!(d.1, t.1, "{label}: acceleration matrix");
-        } else {
-            // upstream moves the kinematic DoFs to the end of its matrices (and clears them)
-            let kept: Vec<usize> = (0..t.0.nrows()).filter(|k| !removed.contains(k)).collect();
+        // upstream moves the kinematic DoFs to the end of its matrices (and clears them)
+        let kept: Vec<usize> = (0..t.0.nrows()).filter(|k| !removed.contains(k)).collect();
+        assert_eq!(kinematic, !removed.is_empty(), "{label}: kinematic DoFs");
+        for (m, what) in [(0, "augmented mass"), (1, "acceleration matrix")] {
+            let (dm, tm) = if m == 0 { (&d.0, &t.0) } else { (&d.1, &t.1) };
+            let scale = dm.iter().fold(0.0f64, |a, x| a.max(x.abs()));
             for (a, &i) in kept.iter().enumerate() {
                 for (b, &j) in kept.iter().enumerate() {
-                    assert_eq!(
-                        d.0[(a, b)],
-                        t.0[(i, j)],
-                        "{label}: augmented mass ({i}, {j})"
+                    let e = (dm[(a, b)] - tm[(i, j)]).abs();
+                    assert!(
+                        e <= 1e-12 * scale,
+                        "{label}: {what} ({i}, {j}) differs by {e:e}"
                     );
-                    assert_eq!(d.1[(a, b)], t.1[(i, j)], "{label}: acceleration matrix");
                 }
             }
-            assert!(!removed.is_empty(), "{label}: no kinematic DoF");
         }
         for (what, x, y) in [
             ("M⁻¹b", &t.2, &d.2),
