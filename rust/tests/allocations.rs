@@ -95,3 +95,67 @@ fn a_controller_tick_allocates_nothing() {
         );
     }
 }
+
+/// Allocations of 100 steps of the simulator after 100 settling steps (biped12 standing under
+/// the implicit PD at 1 solver iteration, the walks' setting).
+fn simulator_allocations(
+    iterations: usize,
+    reference: rapier3d_f64::dynamics::MultibodyReference,
+) -> usize {
+    use gzmp::sim::{Collisions, JointPd, SimSettings, Simulator};
+    let robot = common::sim_robots().remove(0);
+    let settings = SimSettings {
+        iterations,
+        feet: robot.feet.clone(),
+        collisions: Collisions::None,
+        ..Default::default()
+    };
+    let mut sim = Simulator::new(&robot.model, settings).expect("simulator");
+    sim.reset(&robot.q0, None).expect("reset");
+    let world = sim.rapier_mut();
+    world
+        .world
+        .multibody_joints
+        .get_multibody_mut(world.multibody)
+        .expect("multibody")
+        .set_reference(reference);
+    let target = robot.q0[7..].to_vec();
+    let zeros = vec![0.0; target.len()];
+    let pd = JointPd {
+        q_target: Some(&target),
+        v_target: None,
+        kp: &robot.kp,
+        kd: &robot.kd,
+    };
+    for _ in 0..100 {
+        sim.step_pd(&zeros, &pd).expect("step");
+    }
+    let before = allocations();
+    for _ in 0..100 {
+        sim.step_pd(&zeros, &pd).expect("step");
+    }
+    allocations() - before
+}
+
+/// The multibody allocates nothing per step (upstream's copies its matrices for two LUs, their
+/// permutations and the energy guard's vectors every substep). What is left, 6 allocations a
+/// step at 1 and at 4 iterations, is rapier's pipeline outside the multibody (open: issue 26).
+#[test]
+fn a_simulator_step_allocates_nothing_in_the_multibody() {
+    use rapier3d_f64::dynamics::MultibodyReference;
+    for iterations in [1, 4] {
+        let tree = simulator_allocations(iterations, MultibodyReference::Tree);
+        let upstream = simulator_allocations(iterations, MultibodyReference::Unpatched);
+        eprintln!(
+            "{iterations} iteration(s): {tree} allocations in 100 steps, upstream {upstream}"
+        );
+        assert!(
+            tree <= 600,
+            "{tree} allocations in 100 steps at {iterations} iteration(s)"
+        );
+        assert!(
+            tree < upstream,
+            "{tree} allocations, upstream's multibody {upstream}"
+        );
+    }
+}
