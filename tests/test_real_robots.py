@@ -47,7 +47,9 @@ def _robots() -> pathlib.Path | None:
 
 ROBOTS = _robots()
 if ROBOTS is None:
-    pytest.skip("example-robot-data is not installed", allow_module_level=True)
+    from conftest import robots_missing
+
+    robots_missing(module=True)
 assert ROBOTS is not None
 # Its mesh filenames are package://example-robot-data/robots/...: the package dir is share/.
 SHARE = ROBOTS.parent.parent

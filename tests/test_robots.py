@@ -25,9 +25,8 @@ tomli_w = pytest.importorskip("tomli_w")
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 HUMANOIDS = ["talos", "g1"]
-needs_erd = pytest.mark.skipif(
-    robots.example_robot_data() is None, reason="example-robot-data is not installed"
-)
+# fails when example-robot-data is missing (skips with GZMP_ALLOW_MISSING_ROBOTS=1)
+needs_erd = pytest.mark.usefixtures("example_robot_data_required")
 
 
 def humanoid(name: str) -> config.Config:
@@ -51,7 +50,9 @@ def test_biped12_is_one_packaged_robot_among_others() -> None:
 def test_a_description_round_trips_through_toml(name: str, tmp_path: pathlib.Path) -> None:
     if name in HUMANOIDS:
         if robots.example_robot_data() is None:
-            pytest.skip("example-robot-data is not installed")
+            from conftest import robots_missing
+
+            robots_missing()
         cfg = humanoid(name)
     else:
         cfg = config.from_dict({"robot": {"urdf": name}})
