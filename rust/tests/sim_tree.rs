@@ -168,7 +168,14 @@ fn stepping_states(robot: &SimRobot, n: usize) -> Vec<(Vec<f64>, Vec<f64>)> {
         .iter()
         .map(|(short, long)| {
             let side = |part| find(&format!("{long}_"), part).or(find(&format!("{short}_"), part));
-            [side("hip_pitch"), side("knee"), side("ankle_pitch")]
+            // biped12 and G1 name them; Talos' legs are leg_SIDE_1..6 (3: hip pitch, 4: knee,
+            // 5: ankle pitch)
+            let talos = |k: usize| find(&format!("leg_{long}_{k}"), "joint");
+            [
+                side("hip_pitch").or(talos(3)),
+                side("knee").or(talos(4)),
+                side("ankle_pitch").or(talos(5)),
+            ]
         })
         .collect();
     let zeros = vec![0.0; robot.kp.len()];
@@ -184,9 +191,9 @@ fn stepping_states(robot: &SimRobot, n: usize) -> Vec<(Vec<f64>, Vec<f64>)> {
             } else {
                 0.0
             };
-            for (k, (joint, sign)) in leg.iter().zip([-1.0, 2.0, -1.0]).enumerate() {
+            for (joint, sign) in leg.iter().zip([-1.0, 2.0, -1.0]) {
                 if let Some(j) = joint {
-                    target[*j] = robot.q0[7 + j] + sign * lift * if k == 1 { 1.0 } else { 1.0 };
+                    target[*j] = robot.q0[7 + j] + sign * lift;
                 }
             }
         }
