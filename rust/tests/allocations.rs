@@ -138,8 +138,9 @@ fn simulator_allocations(
 }
 
 /// The multibody allocates nothing per step (upstream's copies its matrices for two LUs, their
-/// permutations and the energy guard's vectors every substep). What is left, 6 allocations a
-/// step at 1 and at 4 iterations, is rapier's pipeline outside the multibody (open: issue 26).
+/// permutations and the energy guard's vectors every substep). What is left is rapier's pipeline
+/// outside the multibody (open, issue 26): 6 allocations a step at 1 and at 4 iterations in a
+/// release build, 9 in a debug one.
 #[test]
 fn a_simulator_step_allocates_nothing_in_the_multibody() {
     use rapier3d_f64::dynamics::MultibodyReference;
@@ -150,7 +151,7 @@ fn a_simulator_step_allocates_nothing_in_the_multibody() {
             "{iterations} iteration(s): {tree} allocations in 100 steps, upstream {upstream}"
         );
         assert!(
-            tree <= 600,
+            tree <= 900,
             "{tree} allocations in 100 steps at {iterations} iteration(s)"
         );
         assert!(
