@@ -45,14 +45,16 @@ class Scene:
 def scene(config: gzmp.config.Config) -> Scene:
     """MuJoCo's model of ``config``'s robot: its URDF without visuals and collision shapes, a
     free joint at the root, a sole box under each sole frame (the only colliding geoms, as gzmp's
-    simulator with ``foot_contact = "sole"``), the robot's armature, no joint damping or friction
-    loss (gzmp's model has none), a torque motor per joint (gear 1, the URDF effort limit)."""
+    simulator with ``foot_contact = "sole"``; gzmp's friction coefficient), the robot's armature,
+    no joint damping or friction loss (gzmp's model has none; Talos' URDF has both), a torque
+    motor per joint (gear 1, clamped at the URDF effort limit unless ``effort_limit =
+    "ignore"``). MuJoCo's contact model and integrator are its defaults."""
     robot = config.built_robot()
     model = robot.model
-    if robot.locked_joints:
-        raise ValueError("locked joints: give MuJoCo a URDF with those joints fixed")
+    if robot.locked_joints or config.walk.foot_contact != "sole":
+        raise ValueError("this example models sole boxes and no locked joints")
     urdf = ET.parse(config.robot.urdf_path()).getroot()
-    for link in urdf.iter("link"):
+    for link in urdf.findall("link"):
         for el in link.findall("visual") + link.findall("collision"):
             link.remove(el)
     with tempfile.TemporaryDirectory() as tmp:
@@ -73,7 +75,7 @@ def scene(config: gzmp.config.Config) -> Scene:
             name=frame, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=centre, quat=quat
         )
     for name, effort in zip(model.joint_names, model.effort_limits, strict=True):
-        limited = bool(np.isfinite(effort) and effort > 0)  # else unlimited
+        limited = config.walk.effort_limit != "ignore" and bool(np.isfinite(effort) and effort)
         spec.add_actuator(
             name=name,
             trntype=mujoco.mjtTrn.mjTRN_JOINT,
@@ -92,6 +94,7 @@ def scene(config: gzmp.config.Config) -> Scene:
     m.geom_contype[:] = m.geom_conaffinity[:] = 0  # only the soles touch the ground
     m.geom_contype[soles] = 1
     m.geom_conaffinity[m.geom("ground").id] = 1
+    m.geom_friction[:, 0] = gzmp.defaults()["simulator"]["friction"]  # Coulomb, as gzmp's
     return Scene(m, m.jnt_qposadr[joints], m.jnt_dofadr[joints], soles)
 
 
@@ -130,13 +133,13 @@ def measured_zmp(s: Scene, d: mujoco.MjData) -> np.ndarray | None:
     return (fz @ c.pos[:, :2]) / total if total > 1e-6 else None
 
 
-def walk(config: gzmp.config.Config) -> dict[str, Any]:
-    """Walks ``config`` in MuJoCo. Returns the log, one row per millisecond: t, q, zmp (NaN
-    without contact), zmp_ref, com, com_ref, sink (the soles' deepest penetration [m]); and the
-    summary: fell_at (None, or when the COM fell below or the base tilted beyond gzmp.run's
-    limits), zmp_error_rms_m, com_error_rms_m, plan (the plan walked)."""
+def walk(config: gzmp.config.Config, s: Scene | None = None) -> dict[str, Any]:
+    """Walks ``config`` in MuJoCo (in ``s``, default ``scene(config)``). Returns the log, one row
+    per millisecond: t, q, zmp (NaN without contact), zmp_ref, com, com_ref, sink (the soles'
+    deepest penetration [m]); and the summary: fell_at (None, or when the COM fell below or the
+    base tilted beyond gzmp.run's limits), zmp_error_rms_m, com_error_rms_m, plan (walked)."""
     walker = gzmp.Walker(config)
-    s = scene(config)
+    s = s or scene(config)
     d = mujoco.MjData(s.model)
     q = walker.initial_configuration()
     set_state(s, d, q, np.zeros(walker.robot.model.nv))
