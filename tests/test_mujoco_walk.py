@@ -50,7 +50,7 @@ def test_the_state_conversion_gives_mujocos_com_and_momentum(name):
     s = mujoco_walk.scene(config)
     d = mujoco.MjData(s.model)
     rng = np.random.default_rng(7)
-    q = gzmp.Walker(config).initial_configuration()
+    q = robot.posture
     q[7:] += rng.normal(0.0, 0.3, model.nq - 7)
     quaternion = rng.normal(size=4)
     q[3:7] = quaternion / np.linalg.norm(quaternion)  # a base far from upright
@@ -116,8 +116,8 @@ def test_standing_the_soles_carry_the_weight_at_the_com(g1):
 def test_no_contact_measures_no_zmp(g1):
     s = mujoco_walk.scene(g1)
     d = mujoco.MjData(s.model)
-    q = gzmp.Walker(g1).initial_configuration()
-    q[2] += 0.05  # in the air
+    q = g1.built_robot().posture
+    q[2] = 1.5  # [m] the base; G1's legs are 0.7 m long: in the air
     mujoco_walk.set_state(s, d, q, np.zeros(s.model.nv))
     mujoco.mj_step(s.model, d)
     assert d.ncon == 0 and mujoco_walk.measured_zmp(s, d) is None
