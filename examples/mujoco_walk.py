@@ -144,8 +144,8 @@ def walk(config: gzmp.config.Config, s: Scene | None = None) -> dict[str, Any]:
     q = walker.initial_configuration()
     set_state(s, d, q, np.zeros(walker.robot.model.nv))
     walker.start(q)
-    fall = gzmp.defaults()["walk"]  # gzmp.run's fall criteria: the COM low, the base tilted
-    low, tilt = fall["fall_height_ratio"] * config.generator.com_height, fall["fall_tilt"]
+    w = config.walk  # gzmp.run's fall criteria: the COM low, the base tilted
+    low, tilt = w.fall_height_ratio * config.generator.com_height, w.fall_tilt
     log: dict[str, list[Any]] = {k: [] for k in ("t", "q", "zmp", "zmp_ref", "com", "com_ref")}
     log["sink"], zmp, fell_at = [], None, None
     while not walker.done:
