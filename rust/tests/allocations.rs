@@ -1,5 +1,5 @@
 //! A 1 kHz loop must not allocate: after its first tick, `Controller::compute` allocates
-//! nothing (counted per thread by a global allocator that wraps the system one, so tests
+//! nothing — also when its QP has to enforce the wrench cones and effort limits — (counted per thread by a global allocator that wraps the system one, so tests
 //! running in parallel do not see each other's allocations).
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -72,14 +72,31 @@ fn a_controller_tick_allocates_nothing() {
     };
     let mut ctrl = Controller::new(&robot, ControllerSettings::default()).expect("controller");
     ctrl.reset(&q).expect("reset");
-    for swing_left in [false, true] {
+    // Motors too weak to hold the pose (0.5 N·m): the effort limits bind in double support.
+    let mut weak_robot = robot.clone();
+    for b in weak_robot.model.bodies.iter_mut().skip(1) {
+        b.effort = 0.5;
+    }
+    let mut weak = Controller::new(&weak_robot, ControllerSettings::default()).expect("controller");
+    weak.reset(&q).expect("reset");
+    // Holding the pose (nothing binds), then a base pitch acceleration the sole cannot give
+    // (the QP's cones bind), then the weak motors.
+    for (swing_left, pitch, weak_motors) in [
+        (false, 0.0, false),
+        (true, 0.0, false),
+        (true, 100.0, false),
+        (false, 0.0, true),
+    ] {
+        let binds = pitch > 0.0 || weak_motors;
+        let ctrl = if weak_motors { &mut weak } else { &mut ctrl };
         let targets = Targets {
-            com: [com, V3::zeros(), V3::zeros()],
+            com: [com, V3::zeros(), V3::new(0.03 * pitch, 0.0, 0.0)],
             ham: [[0.01, 0.0], [0.0, 0.0]],
-            base: (M3::identity(), V3::zeros(), V3::zeros()),
+            base: (M3::identity(), V3::zeros(), V3::new(0.0, pitch, 0.0)),
             feet: [foot(left, !swing_left), foot(right, true)],
         };
-        ctrl.compute(&q, &v, &targets).expect("first tick");
+        let first = ctrl.compute(&q, &v, &targets).expect("first tick");
+        assert_eq!(first.active_constraints > 0, binds, "pitch {pitch}");
         let before = allocations();
         for _ in 0..100 {
             let out = ctrl.compute(&q, &v, &targets).expect("tick");
@@ -89,7 +106,7 @@ fn a_controller_tick_allocates_nothing() {
         assert_eq!(
             after - before,
             0,
-            "{} allocations in 100 ticks ({} support)",
+            "{} allocations in 100 ticks ({} support, pitch {pitch}, weak {weak_motors})",
             after - before,
             if swing_left { "single" } else { "double" }
         );

@@ -1,15 +1,22 @@
-//! The pattern controller: task-space inverse dynamics with contact constraints.
+//! The pattern controller: task-space inverse dynamics with contact, as a QP.
 //!
 //! Each tick, from the measured state (q, v) and the pattern's targets, it solves
 //!
 //! ```text
-//! min_v̇  Σ_t w_t ‖J_t v̇ + J̇_t v − a_t‖² + ε ‖v̇‖²      s.t.  J_c v̇ + J̇_c v = −k_c J_c v
+//! min_{v̇, f}  Σ_t w_t ‖J_t v̇ + J̇_t v − a_t‖² + ε ‖v̇‖² + w_f ‖f − f*‖²
+//! s.t.  J_c v̇ + J̇_c v = −k_c J_c v          (the stance soles hold: hard)
+//!       base rows of M v̇ + b = Jᵀ f          (Newton–Euler)
+//!       f_i in its sole's contact wrench cone, |τ| ≤ τ_max   (hard)
 //! ```
 //!
-//! (a weighted least-squares problem with the stance soles as hard equality constraints, solved
-//! through its KKT system, [`super::kkt`]), then takes the total contact wrench from the
-//! centroidal Newton–Euler equations and distributes it over the stance feet
-//! ([`super::wrench`]), and returns τ from the RNEA with those wrenches as external forces.
+//! in two stages. First the equality-constrained least squares over v̇ (the soles fixed),
+//! solved through its KKT system ([`super::kkt`]); the total contact wrench follows from the
+//! centroidal Newton–Euler equations and is split over the stance feet ([`super::wrench`]:
+//! f*), and τ from the RNEA with those wrenches. When every wrench lies in its cone and every
+//! torque within its effort limit, that is the QP's solution (nothing binds). Otherwise the
+//! QP is solved around it ([`super::constrained`], by Goldfarb–Idnani's dual active-set method,
+//! [`super::qp`]): the soles still hold, the wrenches stay transmittable and the torques
+//! within their limits, and the soft tasks give way by their weights.
 //!
 //! Tasks (world frame): COM (3), horizontal angular momentum about the COM (2, soft, the whole
 //! body may produce it), swing sole pose (6 each), base orientation (3), joint posture: a weak
@@ -18,6 +25,8 @@
 //! ξ̇_ref = ξ̇_des + k_v (ξ_des − ξ) + k_p ∫(ξ_des − ξ) applied to each task's rate ξ (linear
 //! momentum / M, angular momentum, sole twist): for a position-like task this is a PD law on the
 //! position with an optional integral term (`ki`), for the HAM it is the paper's law on H itself.
+//! The COM's horizontal law is written as capture-point feedback ([`super::balance`]) whose
+//! commanded ZMP is clamped into the support polygon: the same law while it stays inside.
 //!
 //! Matrices: the dynamics algorithms write row-major slices (Jacobians, A_g); the least-squares
 //! problem and its solve live in faer ([`super::kkt::Kkt`]); 3-vectors are nalgebra. A tick
@@ -25,265 +34,25 @@
 
 use crate::dynamics::centroidal::{centroidal_map, centroidal_map_dot_v, centroidal_momentum};
 use crate::dynamics::configuration::{checked_configuration, difference};
+use crate::dynamics::crba::crba;
 use crate::dynamics::kinematics::{
     frame_classical_acceleration, frame_jacobian, frame_placement, frame_velocity, Reference,
 };
 use crate::dynamics::rnea::{rnea, Gravity};
-use crate::dynamics::spatial::{log3, Force, Motion, Se3, M3, V3};
+use crate::dynamics::spatial::{log3, Force, Motion, Se3, V3};
 use crate::dynamics::{Data, Model};
 use crate::error::{Error, Result};
 use crate::invalid;
 use crate::robot::Robot;
+use crate::walk::support::Polygon;
 
+use super::balance::{com_command, ComState};
+use super::constrained::{ConstrainedSolve, Limits, Linearisation, StanceSole};
 use super::kkt::Kkt;
-use super::wrench::split_reaction;
-
-/// Stiffness, damping and integral gain of one task.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskGains {
-    /// Position (or, for the HAM, integral) gain [1/s²].
-    pub kp: f64,
-    /// Rate gain [1/s].
-    pub kv: f64,
-    /// Integral gain on the position error [1/s³] (COM only).
-    pub ki: f64,
-}
-
-impl TaskGains {
-    /// PD gains with critical damping for natural frequency `omega` [rad/s].
-    pub const fn critical(omega: f64) -> Self {
-        Self {
-            kp: omega * omega,
-            kv: 2.0 * omega,
-            ki: 0.0,
-        }
-    }
-}
-
-/// Gains and weights of the controller (nothing robot-specific: the frames come from the
-/// [`Robot`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ControllerSettings {
-    /// COM task gains.
-    pub com: TaskGains,
-    /// COM task weight.
-    pub com_weight: f64,
-    /// HAM task: `kv` multiplies H_des − H, `kp` its integral (the paper's k_v, k_p).
-    pub ham: TaskGains,
-    /// HAM task weight (0 leaves the HAM free, as for the table-cart pattern).
-    pub ham_weight: f64,
-    /// Swing-sole task gains.
-    pub swing: TaskGains,
-    /// Swing-sole task weight.
-    pub swing_weight: f64,
-    /// Base-orientation task gains.
-    pub base: TaskGains,
-    /// Base-orientation task weight.
-    pub base_weight: f64,
-    /// Joint-posture task gains (towards the configuration at reset).
-    pub posture: TaskGains,
-    /// Joint-posture weight on every joint (a regularisation: keep it small).
-    pub posture_weight: f64,
-    /// Posture weight added on the joints off the legs (arms, torso, head): they hold their
-    /// posture unless the HAM task needs them.
-    pub upper_body_weight: f64,
-    /// Joint-limit task gains: a joint within `limit_margin` of a position limit is driven
-    /// back to the margin's edge.
-    pub limit: TaskGains,
-    /// Joint-limit task weight.
-    pub limit_weight: f64,
-    /// Distance from a position limit where the joint-limit task starts [rad or m] (at most a
-    /// quarter of the joint's range).
-    pub limit_margin: f64,
-    /// Damping of the stance soles' velocity in the contact constraint [1/s].
-    pub contact_damping: f64,
-    /// ε of the ‖v̇‖² regularisation.
-    pub regularization: f64,
-    /// Controller period [s] (for the integral terms).
-    pub dt: f64,
-}
-
-impl Default for ControllerSettings {
-    fn default() -> Self {
-        Self {
-            com: TaskGains::critical(20.0),
-            com_weight: 10.0,
-            ham: TaskGains {
-                kp: 0.0,
-                kv: 20.0,
-                ki: 0.0,
-            },
-            ham_weight: 1.0,
-            swing: TaskGains::critical(30.0),
-            swing_weight: 10.0,
-            base: TaskGains::critical(20.0),
-            base_weight: 1.0,
-            posture: TaskGains::critical(5.0),
-            posture_weight: 1e-4,
-            upper_body_weight: 0.0,
-            limit: TaskGains::critical(20.0),
-            limit_weight: 100.0,
-            limit_margin: 0.05,
-            contact_damping: 10.0,
-            regularization: 1e-8,
-            dt: 1e-3,
-        }
-    }
-}
-
-impl ControllerSettings {
-    /// The gains by task name.
-    pub fn gains(&self) -> [(&'static str, TaskGains); 6] {
-        [
-            ("com", self.com),
-            ("ham", self.ham),
-            ("swing", self.swing),
-            ("base", self.base),
-            ("posture", self.posture),
-            ("limit", self.limit),
-        ]
-    }
-
-    /// The weights by name.
-    pub fn weights(&self) -> [(&'static str, f64); 9] {
-        [
-            ("com_weight", self.com_weight),
-            ("ham_weight", self.ham_weight),
-            ("swing_weight", self.swing_weight),
-            ("base_weight", self.base_weight),
-            ("posture_weight", self.posture_weight),
-            ("upper_body_weight", self.upper_body_weight),
-            ("limit_weight", self.limit_weight),
-            ("limit_margin", self.limit_margin),
-            ("contact_damping", self.contact_damping),
-        ]
-    }
-
-    /// Sets the gains of task `name` (a name of [`Self::gains`]).
-    pub fn set_gains(&mut self, name: &str, gains: TaskGains) -> Result<()> {
-        let slot = match name {
-            "com" => &mut self.com,
-            "ham" => &mut self.ham,
-            "swing" => &mut self.swing,
-            "base" => &mut self.base,
-            "posture" => &mut self.posture,
-            "limit" => &mut self.limit,
-            other => return Err(self.unknown(other)),
-        };
-        *slot = gains;
-        Ok(())
-    }
-
-    /// Sets a number: a weight of [`Self::weights`] or `regularization`.
-    pub fn set_number(&mut self, name: &str, value: f64) -> Result<()> {
-        let slot = match name {
-            "com_weight" => &mut self.com_weight,
-            "ham_weight" => &mut self.ham_weight,
-            "swing_weight" => &mut self.swing_weight,
-            "base_weight" => &mut self.base_weight,
-            "posture_weight" => &mut self.posture_weight,
-            "upper_body_weight" => &mut self.upper_body_weight,
-            "limit_weight" => &mut self.limit_weight,
-            "limit_margin" => &mut self.limit_margin,
-            "contact_damping" => &mut self.contact_damping,
-            "regularization" => &mut self.regularization,
-            other => return Err(self.unknown(other)),
-        };
-        *slot = value;
-        Ok(())
-    }
-
-    /// True when `name` is a task whose setting is (kp, kv, ki) gains.
-    pub fn is_gains(&self, name: &str) -> bool {
-        self.gains().iter().any(|(n, _)| *n == name)
-    }
-
-    fn unknown(&self, name: &str) -> Error {
-        let gains: Vec<&str> = self.gains().iter().map(|(n, _)| *n).collect();
-        let numbers: Vec<&str> = self.weights().iter().map(|(n, _)| *n).collect();
-        invalid!(
-            "unknown controller setting {name:?}; known: {} (each (kp, kv, ki)), {}, regularization",
-            gains.join(", "),
-            numbers.join(", ")
-        )
-    }
-
-    /// Checks the numbers; the message names the setting.
-    pub fn validate(&self) -> Result<()> {
-        for (name, g) in self.gains() {
-            for (part, x) in [("kp", g.kp), ("kv", g.kv), ("ki", g.ki)] {
-                if !(x.is_finite() && x >= 0.0) {
-                    return Err(invalid!("{name}.{part} must be finite and ≥ 0, got {x}"));
-                }
-            }
-        }
-        for (name, w) in self.weights() {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(invalid!("{name} must be finite and ≥ 0, got {w}"));
-            }
-        }
-        if !(self.regularization.is_finite() && self.regularization > 0.0) {
-            return Err(invalid!(
-                "regularization must be positive (it keeps the KKT system regular), got {}",
-                self.regularization
-            ));
-        }
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(invalid!("dt must be positive, got {}", self.dt));
-        }
-        Ok(())
-    }
-}
-
-/// Where one sole must be: placement, twist and classical acceleration, world-aligned axes at
-/// the sole origin, and whether it is a contact constraint (stance) or a task (swing).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FootTarget {
-    /// World placement of the sole frame.
-    pub placement: Se3,
-    /// [linear; angular] velocity [m/s, rad/s].
-    pub velocity: Motion,
-    /// [linear; angular] acceleration [m/s², rad/s²].
-    pub acceleration: Motion,
-    /// True while the foot stands on the ground.
-    pub contact: bool,
-}
-
-/// The targets of one tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Targets {
-    /// COM position, velocity, acceleration [m, m/s, m/s²].
-    pub com: [V3; 3],
-    /// Horizontal angular momentum about the COM and its rate [kg·m²/s, N·m].
-    pub ham: [[f64; 2]; 2],
-    /// Base orientation, angular velocity and acceleration (world).
-    pub base: (M3, V3, V3),
-    /// Left and right sole.
-    pub feet: [FootTarget; 2],
-}
-
-/// What one tick computed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ControlOutput {
-    /// Joint torques (nv − 6) [N·m].
-    pub tau: Vec<f64>,
-    /// The accelerations v̇ (nv) the torques realise.
-    pub acceleration: Vec<f64>,
-    /// Planned ground reaction per foot (left, right): [force; moment about the sole origin],
-    /// world axes [N, N·m]; zero for a swing foot.
-    pub wrenches: [Force; 2],
-    /// The planned ZMP of the total reaction, on the stance soles' mean height [m].
-    pub zmp: [f64; 2],
-    /// Measured COM at this tick [m].
-    pub com: V3,
-    /// COM velocity [m/s].
-    pub com_velocity: V3,
-    /// Measured HAM (H_x, H_y) [kg·m²/s].
-    pub ham: [f64; 2],
-    /// Largest |base row| of RNEA with the planned wrenches (0 up to round-off when the
-    /// wrenches balance the motion).
-    pub base_residual: f64,
-}
+use super::qp::QpError;
+pub use super::settings::{ControllerSettings, TaskGains};
+pub use super::targets::{ControlOutput, FootTarget, Targets};
+use super::wrench::{cone_excess, split_reaction, wrench_cone, zmp_of};
 
 /// A sole's state at the current tick: placement, velocity and J̇ v (world-aligned).
 type SoleState = (Se3, Motion, Motion);
@@ -320,6 +89,12 @@ pub struct Controller {
     posture_error: Vec<f64>,
     external: Vec<Force>,
     kkt: Kkt,
+    /// Effort limits (nv − 6), ∞ where the model has none.
+    effort: Vec<f64>,
+    /// (half-length, half-width) of the soles [m].
+    sole_half: [[f64; 2]; 2],
+    mass_matrix: Vec<f64>,
+    constrained: ConstrainedSolve,
     output: ControlOutput,
 }
 
@@ -383,7 +158,21 @@ impl Controller {
             com_velocity: V3::zeros(),
             ham: [0.0; 2],
             base_residual: 0.0,
+            zmp_commanded: [f64::NAN; 2],
+            zmp_saturated: false,
+            active_constraints: 0,
+            qp_iterations: 0,
+            effort_limits_held: true,
         };
+        let mut effort = vec![f64::INFINITY; nv - 6];
+        for b in model.bodies.iter().skip(1) {
+            for k in 0..b.kind.nv() {
+                if b.idx_v + k >= 6 && b.effort.is_finite() && b.effort > 0.0 {
+                    effort[b.idx_v + k - 6] = b.effort;
+                }
+            }
+        }
+        let sole_half = [0, 1].map(|i| robot.soles[i].size.map(|x| 0.5 * x));
         Ok(Self {
             model: model.clone(),
             settings,
@@ -403,6 +192,10 @@ impl Controller {
             posture_error: vec![0.0; nv],
             external: vec![Force::zero(); model.bodies.len()],
             kkt: Kkt::new(nv),
+            effort,
+            sole_half,
+            mass_matrix: vec![0.0; nv * nv],
+            constrained: ConstrainedSolve::new(nv),
             output,
         })
     }
@@ -427,7 +220,13 @@ impl Controller {
         self.posture = checked_configuration(&self.model, q, "q")?;
         self.com_integral = V3::zeros();
         self.ham_integral = [0.0; 2];
+        self.constrained.forget();
         Ok(())
+    }
+
+    /// Effort limits (nv − 6) [N·m or N], ∞ where the model has none.
+    pub fn effort_limits(&self) -> &[f64] {
+        &self.effort
     }
 
     /// The last output.
@@ -464,19 +263,122 @@ impl Controller {
     pub fn compute(&mut self, q: &[f64], v: &[f64], targets: &Targets) -> Result<&ControlOutput> {
         self.check(q, v, targets)?;
         let now = self.measure(q, v);
-        let (com_error, ham_error) = self.add_tasks(q, v, targets, &now);
         let stance = [targets.feet[0].contact, targets.feet[1].contact];
+        let (com_error, ham_error) = self.add_tasks(q, v, targets, &now, stance);
         let nc = self.add_contacts(stance, &now);
         let vdot = self.kkt.solve(nc)?;
         self.output.acceleration.copy_from_slice(vdot);
-        self.torques(q, v, stance, &now)?;
-        // Integral states.
+        let split = self.reaction(stance, &now);
+        self.output.wrenches = split.wrenches;
+        self.output.zmp = split.zmp;
+        self.inverse_dynamics(q, v, stance, &now)?;
+        self.output.active_constraints = 0;
+        self.output.qp_iterations = 0;
+        self.output.effort_limits_held = true;
+        if !self.within_limits(stance, &now) {
+            self.constrain(q, v, stance, &now)?;
+        }
+        // Integral states (the COM's horizontal ones held while its ZMP is saturated).
         let dt = self.settings.dt;
+        let mut com_error = com_error;
+        if self.output.zmp_saturated {
+            com_error.x = 0.0;
+            com_error.y = 0.0;
+        }
         self.com_integral += com_error * dt;
         for (integral, error) in self.ham_integral.iter_mut().zip(ham_error) {
             *integral += error * dt;
         }
         Ok(&self.output)
+    }
+
+    /// Whether the split wrenches lie in their soles' cones and the torques within their
+    /// effort limits.
+    fn within_limits(&self, stance: [bool; 2], now: &Measured) -> bool {
+        let out = &self.output;
+        let tol = 1e-9 * self.model.mass() * self.gravity();
+        for (i, _) in stance.iter().enumerate().filter(|(_, s)| **s) {
+            let cone = wrench_cone(self.sole_half[i], self.pyramid(), &now.feet[i].0.rot);
+            if cone_excess(&cone, &out.wrenches[i]) > tol {
+                return false;
+            }
+        }
+        out.tau
+            .iter()
+            .zip(&self.effort)
+            .all(|(t, e)| t.abs() <= e * (1.0 + 1e-12))
+    }
+
+    /// The friction pyramid's half-width per tangent axis: the pyramid inscribed in the
+    /// friction cone.
+    fn pyramid(&self) -> f64 {
+        self.settings.friction * std::f64::consts::FRAC_1_SQRT_2
+    }
+
+    fn gravity(&self) -> f64 {
+        self.model.gravity.norm()
+    }
+
+    /// The QP with the wrench cones and effort limits around the equality-constrained
+    /// solution in `output` (its v̇, wrenches and τ), then τ again from the RNEA.
+    fn constrain(&mut self, q: &[f64], v: &[f64], stance: [bool; 2], now: &Measured) -> Result<()> {
+        crba(&self.model, &mut self.data, q, &mut self.mass_matrix);
+        let mut which = [0usize; 2];
+        let mut k = 0;
+        for (i, standing) in stance.iter().enumerate() {
+            if *standing {
+                which[k] = i;
+                k += 1;
+            }
+        }
+        let sole = |i: usize| StanceSole {
+            jacobian: &self.foot_jacobians[i],
+            position: now.feet[i].0.trans,
+            rotation: now.feet[i].0.rot,
+            half: self.sole_half[i],
+            wrench: self.output.wrenches[i],
+        };
+        let list = [sole(which[0]), sole(which[k.max(1) - 1])];
+        let lin = Linearisation {
+            hessian: self.kkt.hessian.as_ref(),
+            ag: &self.ag,
+            com: now.com,
+            mass_matrix: &self.mass_matrix,
+            acceleration: &self.output.acceleration,
+            torque: &self.output.tau,
+        };
+        let mut limits = Limits {
+            friction: self.pyramid(),
+            effort: &self.effort,
+            force_weight: self.settings.force_weight,
+            weight: self.model.mass() * self.model.gravity.norm(),
+            torques: true,
+        };
+        let solved = match self.constrained.solve(&list[..k], &lin, &limits) {
+            Err(QpError::Infeasible { .. }) => {
+                limits.torques = false;
+                self.output.effort_limits_held = false;
+                self.constrained.solve(&list[..k], &lin, &limits)
+            }
+            other => other,
+        };
+        let solved = solved.map_err(|e| Error::NotConverged {
+            what: qp_failure(&e),
+            iterations: 1,
+            change: f64::NAN,
+        })?;
+        self.output
+            .acceleration
+            .copy_from_slice(&self.constrained.acceleration);
+        self.output.wrenches = [Force::zero(); 2];
+        for (j, &i) in which[..k].iter().enumerate() {
+            self.output.wrenches[i] = solved.wrenches[j];
+        }
+        let soles_at = [now.feet[0].0.trans, now.feet[1].0.trans];
+        self.output.zmp = zmp_of(&self.output.wrenches, soles_at, now.com, stance);
+        self.output.active_constraints = solved.active;
+        self.output.qp_iterations = solved.iterations;
+        self.inverse_dynamics(q, v, stance, now)
     }
 
     /// The kinematics of (q, v) the tasks need: velocity-product terms (a = 0: Ȧ_g v, the
@@ -532,22 +434,54 @@ impl Controller {
         v: &[f64],
         targets: &Targets,
         now: &Measured,
+        stance: [bool; 2],
     ) -> (V3, [f64; 2]) {
         let nv = self.model.nv;
         let mass = self.model.mass();
+        let gravity = self.gravity();
         let s = &self.settings;
         let kkt = &mut self.kkt;
         kkt.clear();
         let rows = &mut self.rows;
         let h_bias = &now.h_bias;
 
-        // COM: J = A_g[0:3] / M, bias Ȧ_g v / M.
-        let [r_d, rd_d, rdd_d] = targets.com;
-        let e = r_d - now.com;
-        let com_acc = rdd_d
-            + (rd_d - now.com_velocity) * s.com.kv
-            + e * s.com.kp
-            + self.com_integral * s.com.ki;
+        // COM: J = A_g[0:3] / M, bias Ȧ_g v / M; the reference from capture-point feedback
+        // with its ZMP clamped into the polygon of the stance soles where they are.
+        let mut soles = [([0.0; 2], 0.0); 2];
+        let (mut k, mut ground) = (0, 0.0);
+        for (i, (placement, _, _)) in now.feet.iter().enumerate() {
+            if stance[i] {
+                let r = &placement.rot;
+                soles[k] = (
+                    [placement.trans.x, placement.trans.y],
+                    r[(1, 0)].atan2(r[(0, 0)]),
+                );
+                ground += placement.trans.z;
+                k += 1;
+            }
+        }
+        // One sole size: the robot's soles are alike (one `sole_size`).
+        let size = self.sole_half[0].map(|h| 2.0 * h);
+        let support = Polygon::of_soles(&soles[..k], size);
+        let command = com_command(
+            &s.com,
+            &ComState {
+                target: targets.com,
+                com: now.com,
+                velocity: now.com_velocity,
+                integral: self.com_integral,
+                ham_rate: targets.ham[1],
+                ground: ground / k.max(1) as f64,
+                gravity,
+                mass,
+            },
+            &support,
+            s.zmp_margin,
+        );
+        self.output.zmp_commanded = command.zmp;
+        self.output.zmp_saturated = command.saturated;
+        let e = targets.com[0] - now.com;
+        let com_acc = command.acceleration;
         for (dst, a) in rows[..3 * nv].iter_mut().zip(&self.ag[..3 * nv]) {
             *dst = a / mass;
         }
@@ -663,8 +597,8 @@ impl Controller {
     }
 
     /// From the solved v̇ (in `output.acceleration`): the total reaction (ḣ = A_g v̇ + Ȧ_g v =
-    /// f_c + M g), its split over the stance feet, and τ from the RNEA with those wrenches.
-    fn torques(&mut self, q: &[f64], v: &[f64], stance: [bool; 2], now: &Measured) -> Result<()> {
+    /// f_c + M g) and its split over the stance feet.
+    fn reaction(&self, stance: [bool; 2], now: &Measured) -> super::wrench::ReactionSplit {
         let model = &self.model;
         let nv = model.nv;
         let mass = model.mass();
@@ -680,11 +614,24 @@ impl Controller {
         let force = V3::new(hdot[0], hdot[1], hdot[2]) - model.gravity * mass;
         let moment_com = V3::new(hdot[3], hdot[4], hdot[5]);
         let soles = [now.feet[0].0.trans, now.feet[1].0.trans];
-        let split = split_reaction(force, moment_com, now.com, soles, stance);
+        split_reaction(force, moment_com, now.com, soles, stance)
+    }
+
+    /// τ from the RNEA with v̇ and the stance wrenches of `output`.
+    fn inverse_dynamics(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        stance: [bool; 2],
+        now: &Measured,
+    ) -> Result<()> {
+        let model = &self.model;
+        let nv = model.nv;
+        let soles = [now.feet[0].0.trans, now.feet[1].0.trans];
         let data = &mut self.data;
         self.external.fill(Force::zero());
         for i in 0..2 {
-            let w = split.wrenches[i];
+            let w = self.output.wrenches[i];
             if w == Force::zero() && !stance[i] {
                 continue;
             }
@@ -701,15 +648,13 @@ impl Controller {
             data,
             q,
             v,
-            vdot,
+            &self.output.acceleration,
             Some(&self.external),
             Gravity::Included,
         );
         let out = &mut self.output;
         out.base_residual = data.out[..6].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         out.tau.copy_from_slice(&data.out[6..nv]);
-        out.wrenches = split.wrenches;
-        out.zmp = split.zmp;
         out.com = now.com;
         out.com_velocity = now.com_velocity;
         out.ham = now.ham;
@@ -724,6 +669,21 @@ impl Controller {
     }
 }
 
+/// The message of a QP failure (a static string for [`Error::NotConverged`]).
+fn qp_failure(e: &QpError) -> &'static str {
+    match e {
+        QpError::NotPositiveDefinite { .. } => {
+            "whole-body QP (the reduced Hessian is not positive definite)"
+        }
+        QpError::DependentEqualities { .. } => {
+            "whole-body QP (singular stance: the sole Jacobians are rank deficient)"
+        }
+        QpError::Infeasible { .. } => "whole-body QP (the contact wrench cones cannot hold)",
+        QpError::IterationLimit { .. } => "whole-body QP (iteration limit)",
+        QpError::Shape(_) => "whole-body QP (shapes)",
+    }
+}
+
 /// What [`Controller::measure`] gives the tasks.
 struct Measured {
     h_bias: Force,
@@ -735,130 +695,5 @@ struct Measured {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::dynamics::crba::crba;
-    use crate::dynamics::kinematics::placements;
-    use crate::robot::testing::{bent_knee_pose, biped12};
-
-    /// M v̇ + b − Σ J_iᵀ f_i = [0; τ] (CRBA and RNEA, independently), the stance constraint
-    /// holds, and a swing task is met exactly when it is the only one left.
-    #[test]
-    fn torques_accelerations_and_wrenches_satisfy_the_dynamics() {
-        let robot = biped12();
-        let model = &robot.model;
-        let nv = model.nv;
-        let q = bent_knee_pose(model);
-        let v: Vec<f64> = (0..nv).map(|i| 0.05 * ((i as f64) * 0.7).sin()).collect();
-        let mut data = Data::new(model);
-        placements(model, &mut data, &q);
-        let soles = robot
-            .sole_frames()
-            .map(|f| frame_placement(model, &data, f));
-        let com0 = crate::dynamics::centroidal::center_of_mass(model, &data);
-        let foot = |f: usize, contact: bool| FootTarget {
-            placement: soles[f],
-            velocity: Motion::zero(),
-            acceleration: Motion::new(V3::new(0.1, 0.0, 0.2), V3::zeros()),
-            contact,
-        };
-        for swing_left in [false, true] {
-            let targets = Targets {
-                com: [
-                    com0 + V3::new(0.01, 0.0, 0.0),
-                    V3::zeros(),
-                    V3::new(0.2, -0.1, 0.0),
-                ],
-                ham: [[0.01, -0.02], [0.0, 0.0]],
-                base: (M3::identity(), V3::zeros(), V3::zeros()),
-                feet: [foot(0, !swing_left), foot(1, true)],
-            };
-            let mut ctrl = Controller::new(&robot, ControllerSettings::default()).unwrap();
-            ctrl.reset(&q).unwrap();
-            let out = ctrl.compute(&q, &v, &targets).unwrap().clone();
-            assert!(
-                out.base_residual < 1e-9,
-                "base residual {}",
-                out.base_residual
-            );
-            // M v̇ + b − Σ Jᵀ f with CRBA and the bias from RNEA at a = 0.
-            let mut m = vec![0.0; nv * nv];
-            crba(model, &mut data, &q, &mut m);
-            rnea(
-                model,
-                &mut data,
-                &q,
-                &v,
-                &vec![0.0; nv],
-                None,
-                Gravity::Included,
-            );
-            let bias = data.out.clone();
-            placements(model, &mut data, &q);
-            let mut gen_force: Vec<f64> = (0..nv)
-                .map(|r| {
-                    (0..nv)
-                        .map(|c| m[r * nv + c] * out.acceleration[c])
-                        .sum::<f64>()
-                        + bias[r]
-                })
-                .collect();
-            let mut jac = vec![0.0; 6 * nv];
-            for (i, frame) in robot.sole_frames().into_iter().enumerate() {
-                frame_jacobian(model, &data, frame, Reference::LocalWorldAligned, &mut jac);
-                let w = out.wrenches[i].to_array();
-                for (c, g) in gen_force.iter_mut().enumerate() {
-                    *g -= (0..6).map(|r| jac[r * nv + c] * w[r]).sum::<f64>();
-                }
-                if targets.feet[i].contact {
-                    assert!(out.wrenches[i].lin.z >= 0.0, "normal force must not pull");
-                }
-            }
-            for (r, g) in gen_force.iter().enumerate() {
-                let expected = if r < 6 { 0.0 } else { out.tau[r - 6] };
-                assert!((g - expected).abs() < 1e-8, "row {r}: {g} vs {expected}");
-            }
-            if swing_left {
-                assert_eq!(out.wrenches[0], Force::zero());
-            }
-        }
-    }
-
-    #[test]
-    fn bad_settings_and_states_are_refused() {
-        let robot = biped12();
-        let bad = ControllerSettings {
-            base_weight: f64::NAN,
-            ..Default::default()
-        };
-        assert!(matches!(
-            Controller::new(&robot, bad),
-            Err(Error::InvalidArgument(m)) if m.contains("base_weight")
-        ));
-        let mut ctrl = Controller::new(&robot, ControllerSettings::default()).unwrap();
-        let q = bent_knee_pose(&robot.model);
-        let targets = Targets {
-            com: [V3::zeros(); 3],
-            ham: [[0.0; 2]; 2],
-            base: (M3::identity(), V3::zeros(), V3::zeros()),
-            feet: [FootTarget {
-                placement: Se3::identity(),
-                velocity: Motion::zero(),
-                acceleration: Motion::zero(),
-                contact: false,
-            }; 2],
-        };
-        let nv = robot.model.nv;
-        let err = ctrl.compute(&q, &vec![0.0; nv], &targets).unwrap_err();
-        assert!(err.to_string().contains("no foot is in contact"));
-        let err = ctrl.compute(&q[..5], &vec![0.0; nv], &targets).unwrap_err();
-        assert!(err.to_string().contains("nq"));
-    }
-
-    #[test]
-    fn a_legs_only_biped_has_no_upper_body() {
-        let robot = biped12();
-        let ctrl = Controller::new(&robot, ControllerSettings::default()).unwrap();
-        assert!(ctrl.upper_body().is_empty());
-    }
-}
+#[path = "controller_tests.rs"]
+mod tests;

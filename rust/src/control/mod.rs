@@ -4,14 +4,22 @@
 //!   rest of the robot held at its posture.
 //! * [`prediction`]: the momentum predicted from the plan (stance kinematics along the planned
 //!   feet and COM), the known term of the exact ZMP equation.
-//! * [`controller`]: the pattern controller, task-space inverse dynamics with contact, built
-//!   from [`kkt`] (the constrained least-squares solve) and [`wrench`] (the ground reaction and
-//!   its split over the feet).
+//! * [`controller`]: the pattern controller, task-space inverse dynamics with contact as a QP,
+//!   built from [`kkt`] (the equality-constrained least-squares solve), [`wrench`] (the ground
+//!   reaction, its split over the feet, the soles' contact wrench cones), [`constrained`] (the
+//!   QP with the cones and the effort limits around the least-squares solution, solved by
+//!   [`qp`]) and [`balance`] (the COM reference: capture-point feedback with its ZMP saturated);
+//!   its gains and weights are [`settings`].
 
+pub mod balance;
+pub mod constrained;
 pub mod controller;
 pub mod kkt;
 pub mod prediction;
+pub mod qp;
+pub mod settings;
 pub mod stance;
+pub mod targets;
 pub mod wrench;
 
 pub use controller::{

@@ -40,6 +40,66 @@ impl Polygon {
         edge_distance(self.vertices(), p)
     }
 
+    /// The point of the polygon shrunk by `margin` [m] nearest to `p` [m] (`p` itself when it
+    /// lies inside): the saturation of a commanded ZMP. A margin past what the polygon allows
+    /// is halved until the shrunk polygon exists; fewer than three vertices return `p`.
+    pub fn clamp(&self, p: [f64; 2], margin: f64) -> [f64; 2] {
+        let v = self.vertices();
+        let n = v.len();
+        if n < 3 {
+            return p;
+        }
+        let mut m = margin.max(0.0);
+        for _ in 0..30 {
+            if let Some(inner) = self.shrunk(m) {
+                if edge_distance(inner.vertices(), p) >= 0.0 {
+                    return p;
+                }
+                return nearest_on_boundary(inner.vertices(), p);
+            }
+            m *= 0.5;
+        }
+        nearest_on_boundary(v, p)
+    }
+
+    /// The polygon with every edge moved inwards by `m` [m]; `None` when that leaves no
+    /// polygon (an edge would turn over).
+    fn shrunk(&self, m: f64) -> Option<Self> {
+        let v = self.vertices();
+        let n = v.len();
+        if m == 0.0 {
+            return Some(*self);
+        }
+        // Offset line of edge i: points a + t e moved by m along the inward normal.
+        let line = |i: usize| {
+            let (a, b) = (v[i], v[(i + 1) % n]);
+            let e = [b[0] - a[0], b[1] - a[1]];
+            let len = e[0].hypot(e[1]);
+            let inward = [-e[1] / len, e[0] / len];
+            ([a[0] + m * inward[0], a[1] + m * inward[1]], e)
+        };
+        let mut out = Self::default();
+        for i in 0..n {
+            let (a0, e0) = line((i + n - 1) % n);
+            let (a1, e1) = line(i);
+            let det = e0[0] * e1[1] - e0[1] * e1[0];
+            if det.abs() < 1e-15 {
+                return None;
+            }
+            let t = ((a1[0] - a0[0]) * e1[1] - (a1[1] - a0[1]) * e1[0]) / det;
+            out.vertices[i] = [a0[0] + t * e0[0], a0[1] + t * e0[1]];
+        }
+        out.len = n;
+        for i in 0..n {
+            let (a, b) = (out.vertices[i], out.vertices[(i + 1) % n]);
+            let e = [v[(i + 1) % n][0] - v[i][0], v[(i + 1) % n][1] - v[i][1]];
+            if (b[0] - a[0]) * e[0] + (b[1] - a[1]) * e[1] <= 0.0 {
+                return None;
+            }
+        }
+        Some(out)
+    }
+
     /// The convex hull of the boxes of the soles given as (centre [m], yaw [rad]) with size
     /// (length, width) [m].
     pub fn of_soles(soles: &[([f64; 2], f64)], size: [f64; 2]) -> Self {
@@ -108,6 +168,28 @@ pub fn sole_corners(centre: [f64; 2], yaw: f64, size: [f64; 2]) -> [[f64; 2]; 4]
         .map(|[x, y]| [centre[0] + c * x - s * y, centre[1] + s * x + c * y])
 }
 
+/// The point of the boundary of `polygon` nearest to `p`.
+fn nearest_on_boundary(polygon: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
+    let n = polygon.len();
+    let mut best = (f64::INFINITY, p);
+    for i in 0..n {
+        let (a, b) = (polygon[i], polygon[(i + 1) % n]);
+        let e = [b[0] - a[0], b[1] - a[1]];
+        let l2 = e[0] * e[0] + e[1] * e[1];
+        let t = if l2 > 0.0 {
+            (((p[0] - a[0]) * e[0] + (p[1] - a[1]) * e[1]) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let c = [a[0] + t * e[0], a[1] + t * e[1]];
+        let d = (p[0] - c[0]).hypot(p[1] - c[1]);
+        if d < best.0 {
+            best = (d, c);
+        }
+    }
+    best.1
+}
+
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
@@ -166,6 +248,36 @@ mod tests {
         assert!(hull.edge_distance([0.075, 0.0]) > 0.0); // between the feet: supported
         assert!(hull.edge_distance([0.075, 0.2]) < 0.0);
         assert!(hull.padded()[6][0].is_nan());
+    }
+
+    #[test]
+    fn a_point_is_clamped_into_the_shrunk_polygon() {
+        let sole = Polygon::of_soles(&[([0.0, 0.0], 0.0)], [0.2, 0.1]);
+        // Inside by more than the margin: unchanged.
+        assert_eq!(sole.clamp([0.02, 0.01], 0.01), [0.02, 0.01]);
+        // Ahead of the sole: onto the front edge moved in by the margin.
+        let c = sole.clamp([0.3, 0.02], 0.01);
+        assert!(
+            (c[0] - 0.09).abs() < 1e-12 && (c[1] - 0.02).abs() < 1e-12,
+            "{c:?}"
+        );
+        // Beyond a corner: the shrunk corner.
+        let c = sole.clamp([0.3, 0.3], 0.01);
+        assert!(
+            (c[0] - 0.09).abs() < 1e-12 && (c[1] - 0.04).abs() < 1e-12,
+            "{c:?}"
+        );
+        // Inside, but within the margin of an edge: moved to the shrunk edge.
+        let c = sole.clamp([0.0, 0.045], 0.01);
+        assert!((c[1] - 0.04).abs() < 1e-12, "{c:?}");
+        // A margin wider than the sole is halved until a polygon remains.
+        let c = sole.clamp([0.3, 0.0], 0.2);
+        assert!(sole.edge_distance(c) > 0.0 && c[0] < 0.1, "{c:?}");
+        // Two soles: a point between them stays; a point beside both goes to the hull.
+        let hull = Polygon::of_soles(&[([0.0, 0.06], 0.0), ([0.15, -0.06], 0.0)], [0.14, 0.08]);
+        assert_eq!(hull.clamp([0.075, 0.0], 0.005), [0.075, 0.0]);
+        let c = hull.clamp([0.075, 0.3], 0.005);
+        assert!((hull.edge_distance(c) - 0.005).abs() < 1e-9, "{c:?}");
     }
 
     #[test]
