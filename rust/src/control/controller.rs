@@ -63,10 +63,16 @@ type SoleState = (Se3, Motion, Motion);
 struct JointLimit {
     idx_q: usize,
     idx_v: usize,
-    /// Lower limit plus the margin.
-    low: f64,
-    /// Upper limit minus the margin.
-    high: f64,
+    lower: f64,
+    upper: f64,
+    /// Width of the band [rad or m]: `limit_margin`, at most a quarter of the range.
+    margin: f64,
+}
+
+/// 3s² − 2s³ on [0, 1], 0 below and 1 above: a C¹ ramp.
+fn smoothstep(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
 }
 
 /// The controller: settings, its own dynamics workspace and the integral states.
@@ -141,13 +147,14 @@ impl Controller {
                 JointLimit {
                     idx_q: b.idx_q,
                     idx_v: b.idx_v,
-                    low: b.lower + margin,
-                    high: b.upper - margin,
+                    lower: b.lower,
+                    upper: b.upper,
+                    margin,
                 }
             })
             // A joint whose posture lies in the band (a gripper resting on its stop) keeps
             // its posture task only.
-            .filter(|l| (l.low..=l.high).contains(&robot.posture[l.idx_q]))
+            .filter(|l| (l.lower + l.margin..=l.upper - l.margin).contains(&robot.posture[l.idx_q]))
             .collect();
         let output = ControlOutput {
             tau: vec![0.0; nv - 6],
@@ -550,22 +557,35 @@ impl Controller {
                 kkt.add_diagonal(c, acc, s.upper_body_weight);
             }
         }
-        // Joint limits: a joint inside the margin band is driven back to its edge, with a
-        // weight growing from 0 at the edge (no jump when it enters) to `limit_weight` at the
-        // limit itself.
+        // Joint limits, a velocity damper: at a distance d < margin from a limit a joint may
+        // approach it at up to ω d, ω = √kp (the approach of a critically damped joint, which
+        // never crosses); a faster one is braked, the excess e = v_toward − ω d decaying at kv
+        // (q̈_toward = −kv e − ω v_toward), with a weight growing C¹ from 0 with the excess and
+        // with the depth in the band. Nothing pulls a joint out of the band: the plan may use
+        // the range up to the limit.
         if s.limit_weight > 0.0 && s.limit_margin > 0.0 {
+            let omega = s.limit.kp.sqrt();
             for l in &self.limits {
-                let x = q[l.idx_q];
-                let edge = if x > l.high {
-                    l.high
-                } else if x < l.low {
-                    l.low
+                let (x, vj) = (q[l.idx_q], v[l.idx_v]);
+                let (d, toward_upper) = if x - l.lower < l.upper - x {
+                    (x - l.lower, -1.0)
                 } else {
-                    continue;
+                    (l.upper - x, 1.0)
                 };
-                let depth = ((x - edge).abs() / s.limit_margin).min(1.0);
-                let acc = s.limit.kp * (edge - x) - s.limit.kv * v[l.idx_v];
-                kkt.add_diagonal(l.idx_v, acc, s.limit_weight * depth * depth);
+                if d >= l.margin {
+                    continue;
+                }
+                let toward = toward_upper * vj;
+                let excess = toward - omega * d;
+                if excess <= 0.0 {
+                    continue;
+                }
+                let scale = omega.max(1.0) * l.margin;
+                let w = s.limit_weight
+                    * smoothstep(excess / scale)
+                    * smoothstep((l.margin - d) / l.margin);
+                let acc = toward_upper * (-s.limit.kv * excess - omega * toward);
+                kkt.add_diagonal(l.idx_v, acc, w);
             }
         }
         for c in 0..nv {

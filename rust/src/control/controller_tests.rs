@@ -188,12 +188,12 @@ impl FullProblem {
         for (j, &foot) in feet.iter().enumerate() {
             let w = split.wrenches[foot].to_array();
             let lever = ctrl.sole_half[foot][0];
-            for r in 0..6 {
+            for (r, wr) in w.iter().enumerate() {
                 let scale = if r < 3 { weight } else { weight * lever };
                 let wf = ctrl.settings.force_weight / (scale * scale);
                 let at = nv + 6 * j + r;
                 p[at * n + at] = wf;
-                c[at] = -wf * w[r];
+                c[at] = -wf * wr;
             }
         }
         // E x = e: the soles, then the base rows of the dynamics.
@@ -230,17 +230,16 @@ impl FullProblem {
                 ineq_rhs.push(0.0);
             }
         }
-        let mut tau_row = vec![0.0; ne.max(1) * n];
-        for r in 6..nv {
-            let e = ctrl.effort[r - 6];
+        let mut tau_row = vec![0.0; n];
+        for (r, (e, br)) in ctrl.effort.iter().zip(&b[6..]).enumerate() {
             if !e.is_finite() {
                 continue;
             }
-            dyn_row(r, &mut tau_row);
-            ineq.extend(tau_row[..n].iter().copied());
-            ineq_rhs.push(e - b[r]);
-            ineq.extend(tau_row[..n].iter().map(|x| -x));
-            ineq_rhs.push(e + b[r]);
+            dyn_row(6 + r, &mut tau_row);
+            ineq.extend(tau_row.iter().copied());
+            ineq_rhs.push(e - br);
+            ineq.extend(tau_row.iter().map(|x| -x));
+            ineq_rhs.push(e + br);
         }
         Self {
             n,
@@ -485,5 +484,51 @@ fn the_qp_is_the_full_problem_an_independent_solver_solves() {
     assert!(
         effort_bound >= 2,
         "the effort limits bound in {effort_bound} ticks"
+    );
+}
+
+/// The joint-limit damper: a joint in the band at rest is left alone (the solution is the one
+/// without the task), one approaching its limit faster than √kp · d is braked.
+#[test]
+fn the_joint_limit_damper_brakes_an_approach_and_leaves_the_band_free() {
+    let robot = biped12();
+    let model = &robot.model;
+    let nv = model.nv;
+    let joint = model
+        .bodies
+        .iter()
+        .position(|b| b.joint_name == "l_hip_roll")
+        .unwrap();
+    let (iq, iv, lower) = (
+        model.bodies[joint].idx_q,
+        model.bodies[joint].idx_v,
+        model.bodies[joint].lower,
+    );
+    let mut q = bent_knee_pose(model);
+    q[iq] = lower + 0.01; // 1 cm of the 5 cm band
+    let targets = demanding_targets(&robot, &q, true, 0.0, V3::zeros());
+    let solve = |speed: f64, limit_weight: f64| {
+        let mut v = vec![0.0; nv];
+        v[iv] = speed;
+        // The swing leg free of its task: only the posture's weak damping and the damper.
+        let settings = ControllerSettings {
+            limit_weight,
+            swing_weight: 0.0,
+            ..Default::default()
+        };
+        let mut ctrl = Controller::new(&robot, settings).unwrap();
+        ctrl.reset(&bent_knee_pose(model)).unwrap();
+        ctrl.compute(&q, &v, &targets).unwrap().acceleration[iv]
+    };
+    // At rest in the band, and moving away from the limit: no task.
+    assert_eq!(solve(0.0, 100.0), solve(0.0, 0.0));
+    assert_eq!(solve(0.5, 100.0), solve(0.5, 0.0));
+    // Approaching at 0.1 rad/s, below √400 · 0.01 = 0.2 rad/s: allowed.
+    assert_eq!(solve(-0.1, 100.0), solve(-0.1, 0.0));
+    // At 1 rad/s: braked at −kv (v − ω d) − ω v = 52 rad/s² (the weight at its full value).
+    let (damped, free) = (solve(-1.0, 100.0), solve(-1.0, 0.0));
+    assert!(
+        (damped - 52.0).abs() < 3.0 && damped > free + 20.0,
+        "q̈ {damped} with the damper, {free} without"
     );
 }

@@ -53,8 +53,9 @@ pub struct ControllerSettings {
     /// Posture weight added on the joints off the legs (arms, torso, head): they hold their
     /// posture unless the HAM task needs them.
     pub upper_body_weight: f64,
-    /// Joint-limit task gains: a joint within `limit_margin` of a position limit is driven
-    /// back to the margin's edge.
+    /// Joint-limit damper gains: within `limit_margin` of a position limit at distance d, a
+    /// joint may approach the limit at up to √kp · d [rad/s or m/s]; a faster approach is
+    /// braked at rate kv [1/s] (`ki` unused).
     pub limit: TaskGains,
     /// Joint-limit task weight.
     pub limit_weight: f64,
