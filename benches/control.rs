@@ -1,14 +1,25 @@
 //! The pattern controller and the closed loop (`cargo bench --bench control`):
-//! one controller tick (tasks + inverse dynamics with contact) in double and single support,
-//! the momentum prediction along an 11 s walk-like plan (2,200 samples), and one closed-loop
-//! tick (generator + controller + simulator at 1 iteration) standing.
+//! one controller tick (tasks + inverse dynamics with contact) of biped12, and of G1 and Talos
+//! when `example-robot-data` is installed (`common::example_robot_data`), in double and single
+//! support holding the pose (no wrench cone or effort limit binds: the least-squares solution
+//! stands) and in single support pushed (the base moving at 0.3 m/s and asked to pitch, so
+//! that the QP with the cones and effort limits is solved); the contact QP of that pushed tick
+//! alone, by the controller's Goldfarb–Idnani solver (cold and warm-started) and by clarabel's
+//! interior point on the same problem; the momentum prediction along an 11 s walk-like plan
+//! (2,200 samples), and one closed-loop tick (generator + controller + simulator at 1
+//! iteration) standing.
 
 mod common;
 
 use std::hint::black_box;
 
-use common::{biped_robot, standing_pose};
-use criterion::{criterion_group, criterion_main, Criterion};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
+use common::{biped_robot, control_robots};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use gzmp::control::qp::{Problem, Qp};
 use gzmp::control::{
     predict_momentum, Controller, ControllerSettings, FootTarget, PlanPose, Targets,
 };
@@ -42,24 +53,169 @@ fn holding_targets(robot: &Robot, q: &[f64], swing_left: bool) -> Targets {
     }
 }
 
+/// The three ticks of a robot: holding in double and in single support, and pushed in single
+/// support (base velocity 0.3 m/s forward, a 20 rad/s² pitch asked of the base).
+fn ticks(robot: &Robot, q: &[f64]) -> Vec<(&'static str, Vec<f64>, Targets)> {
+    let nv = robot.model.nv;
+    let still = vec![0.01; nv];
+    let mut pushed = still.clone();
+    pushed[0] = 0.3;
+    let mut asked = holding_targets(robot, q, true);
+    asked.base.2 = V3::new(0.0, 20.0, 0.0);
+    vec![
+        (
+            "double_support",
+            still.clone(),
+            holding_targets(robot, q, false),
+        ),
+        ("single_support", still, holding_targets(robot, q, true)),
+        ("single_support_pushed", pushed, asked),
+    ]
+}
+
 fn controller_tick(c: &mut Criterion) {
-    let robot = biped_robot();
-    let q = standing_pose(robot.model.nq);
-    let v = vec![0.01; robot.model.nv];
     let mut group = c.benchmark_group("controller_tick");
-    for (name, swing) in [("double_support", false), ("single_support", true)] {
-        let targets = holding_targets(&robot, &q, swing);
-        let mut ctrl = Controller::new(&robot, ControllerSettings::default()).expect("controller");
-        ctrl.reset(&q).expect("reset");
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                let out = ctrl
-                    .compute(black_box(&q), black_box(&v), black_box(&targets))
-                    .expect("tick");
-                black_box(out.tau[0]);
-            })
-        });
+    for r in control_robots() {
+        for (name, v, targets) in ticks(&r.robot, &r.q0) {
+            let mut ctrl =
+                Controller::new(&r.robot, ControllerSettings::default()).expect("controller");
+            ctrl.reset(&r.q0).expect("reset");
+            let out = ctrl.compute(&r.q0, &v, &targets).expect("tick");
+            eprintln!(
+                "{}/{name}: {} active inequality rows, {} QP iterations",
+                r.name, out.active_constraints, out.qp_iterations
+            );
+            group.bench_function(BenchmarkId::new(r.name, name), |b| {
+                b.iter(|| {
+                    let out = ctrl
+                        .compute(black_box(&r.q0), black_box(&v), black_box(&targets))
+                        .expect("tick");
+                    black_box(out.tau[0]);
+                })
+            });
+        }
     }
+    group.finish();
+}
+
+/// An owned copy of a QP (min ½ yᵀ H y + gᵀ y s.t. l ≤ A y ≤ u).
+struct OwnedQp {
+    n: usize,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    a: Vec<f64>,
+    l: Vec<f64>,
+    u: Vec<f64>,
+}
+
+impl OwnedQp {
+    fn of(p: &Problem<'_>) -> Self {
+        Self {
+            n: p.n,
+            h: p.hessian[..p.n * p.n].to_vec(),
+            g: p.gradient[..p.n].to_vec(),
+            a: p.ineq.to_vec(),
+            l: p.lower.to_vec(),
+            u: p.upper.to_vec(),
+        }
+    }
+
+    fn problem(&self) -> Problem<'_> {
+        Problem::inequalities(self.n, &self.h, &self.g, &self.a, &self.l, &self.u)
+    }
+
+    /// clarabel's form: P (upper triangle), q, A y + s = b with s ≥ 0 (each finite bound a row).
+    fn clarabel(&self) -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>, usize) {
+        let n = self.n;
+        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        for (i, (l, u)) in self.l.iter().zip(&self.u).enumerate() {
+            let a = &self.a[i * n..(i + 1) * n];
+            if u.is_finite() {
+                rows.push((a.to_vec(), *u));
+            }
+            if l.is_finite() {
+                rows.push((a.iter().map(|x| -x).collect(), -l));
+            }
+        }
+        let csc = |m: usize, at: &dyn Fn(usize, usize) -> f64, upper: bool| {
+            let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+            for c in 0..n {
+                for r in 0..m {
+                    let x = at(r, c);
+                    if x != 0.0 && !(upper && r > c) {
+                        rowval.push(r);
+                        nzval.push(x);
+                    }
+                }
+                colptr.push(rowval.len());
+            }
+            CscMatrix::new(m, n, colptr, rowval, nzval)
+        };
+        let p = csc(n, &|r, c| self.h[r * n + c], true);
+        let a = csc(rows.len(), &|r, c| rows[r].0[c], false);
+        let b = rows.iter().map(|(_, b)| *b).collect();
+        (p, self.g.clone(), a, b, rows.len())
+    }
+}
+
+/// The contact QP of the pushed single-support tick (G1 when available, else biped12).
+fn contact_qp(c: &mut Criterion) {
+    let robots = control_robots();
+    let r = robots.iter().find(|r| r.name == "g1").unwrap_or(&robots[0]);
+    let (_, v, targets) = ticks(&r.robot, &r.q0).pop().expect("the pushed tick");
+    let mut ctrl = Controller::new(&r.robot, ControllerSettings::default()).expect("controller");
+    ctrl.reset(&r.q0).expect("reset");
+    ctrl.compute(&r.q0, &v, &targets).expect("tick");
+    let qp = OwnedQp::of(
+        &ctrl
+            .constrained()
+            .last_problem()
+            .expect("the QP was solved"),
+    );
+    let mut solver = Qp::new(qp.n, qp.l.len());
+    let stats = solver.solve(&qp.problem(), false).expect("solved");
+    eprintln!(
+        "{} contact QP: {} variables, {} rows, {} active, {} iterations cold",
+        r.name,
+        qp.n,
+        qp.l.len(),
+        stats.active,
+        stats.iterations
+    );
+    let mut group = c.benchmark_group("contact_qp");
+    group.bench_function(BenchmarkId::new("goldfarb_idnani_cold", r.name), |b| {
+        b.iter(|| {
+            black_box(
+                solver
+                    .solve(black_box(&qp.problem()), false)
+                    .expect("solved"),
+            )
+        })
+    });
+    group.bench_function(BenchmarkId::new("goldfarb_idnani_warm", r.name), |b| {
+        b.iter(|| {
+            black_box(
+                solver
+                    .solve(black_box(&qp.problem()), true)
+                    .expect("solved"),
+            )
+        })
+    });
+    let (p, q, a, b, m) = qp.clarabel();
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .build()
+        .expect("settings");
+    let cones = [NonnegativeConeT(m)];
+    group.bench_function(BenchmarkId::new("clarabel", r.name), |bench| {
+        bench.iter(|| {
+            let mut s =
+                DefaultSolver::new(&p, &q, &a, &b, &cones, settings.clone()).expect("clarabel");
+            s.solve();
+            assert!(matches!(s.solution.status, SolverStatus::Solved));
+            black_box(s.solution.x[0]);
+        })
+    });
     group.finish();
 }
 
@@ -171,5 +327,11 @@ fn closed_loop(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, controller_tick, prediction, closed_loop);
+criterion_group!(
+    benches,
+    controller_tick,
+    contact_qp,
+    prediction,
+    closed_loop
+);
 criterion_main!(benches);

@@ -188,3 +188,89 @@ fn neutral(model: &Model) -> Vec<f64> {
     q[6] = 1.0;
     q
 }
+
+/// A walking robot for the controller benches.
+pub struct ControlRobot {
+    pub name: &'static str,
+    pub robot: Robot,
+    /// Standing on both soles at the nominal posture.
+    pub q0: Vec<f64>,
+}
+
+/// biped12, and G1 and Talos from `example-robot-data` when it is installed, as walking robots
+/// with the sole frames, sizes and postures of `examples/g1.toml` and `examples/talos.toml`.
+pub fn control_robots() -> Vec<ControlRobot> {
+    let biped = biped_robot();
+    let q0 = standing_pose(biped.model.nq);
+    let mut out = vec![ControlRobot {
+        name: "biped12",
+        robot: biped,
+        q0,
+    }];
+    let Some(dir) = example_robot_data() else {
+        eprintln!(
+            "example-robot-data not found (set EXAMPLE_ROBOT_DATA to its robots folder): \
+             G1 and Talos skipped"
+        );
+        return out;
+    };
+    let load = |path: &str| {
+        let text = std::fs::read_to_string(dir.join(path)).expect("URDF readable");
+        gzmp::dynamics::model_from_urdf_str(&text, &UrdfOptions::default()).expect("URDF loads")
+    };
+    let posture = |pairs: &[(&str, f64)]| -> Vec<(String, f64)> {
+        pairs.iter().map(|(n, x)| (n.to_string(), *x)).collect()
+    };
+    let g1 = RobotDescription {
+        left_foot: "left_ankle_roll_link".into(),
+        right_foot: "right_ankle_roll_link".into(),
+        sole_offset: [nalgebra::Vector3::new(0.035, 0.0, -0.035); 2],
+        sole_size: [0.17, 0.06],
+        base: Some("pelvis".into()),
+        posture: posture(&[
+            ("left_hip_pitch_joint", -0.3),
+            ("left_knee_joint", 0.6),
+            ("left_ankle_pitch_joint", -0.3),
+            ("right_hip_pitch_joint", -0.3),
+            ("right_knee_joint", 0.6),
+            ("right_ankle_pitch_joint", -0.3),
+            ("left_shoulder_roll_joint", 0.25),
+            ("right_shoulder_roll_joint", -0.25),
+            ("left_elbow_joint", 0.9),
+            ("right_elbow_joint", 0.9),
+        ]),
+        armature: 0.01,
+        ..Default::default()
+    };
+    let talos = RobotDescription {
+        left_foot: "left_sole_link".into(),
+        right_foot: "right_sole_link".into(),
+        sole_size: [0.21, 0.13],
+        base: Some("base_link".into()),
+        posture: posture(&[
+            ("arm_left_1_joint", 0.25847),
+            ("arm_left_2_joint", 0.173046),
+            ("arm_left_4_joint", -0.525366),
+            ("arm_right_1_joint", -0.25847),
+            ("arm_right_2_joint", -0.173046),
+            ("arm_right_4_joint", -0.525366),
+            ("leg_left_3_joint", -0.411354),
+            ("leg_left_4_joint", 0.859395),
+            ("leg_left_5_joint", -0.448041),
+            ("leg_right_3_joint", -0.411354),
+            ("leg_right_4_joint", 0.859395),
+            ("leg_right_5_joint", -0.448041),
+        ]),
+        armature: 0.1,
+        ..Default::default()
+    };
+    for (name, path, d) in [
+        ("g1", "g1_description/urdf/g1_29dof_rev_1_0.urdf", g1),
+        ("talos", "talos_data/robots/talos_reduced.urdf", talos),
+    ] {
+        let robot = Robot::new(&load(path), &d).expect("robot");
+        let q0 = robot.posture.clone();
+        out.push(ControlRobot { name, robot, q0 });
+    }
+    out
+}

@@ -118,6 +118,8 @@ pub struct ConstrainedSolve {
     /// The solution v̇ (nv).
     pub acceleration: Vec<f64>,
     qp: Qp,
+    /// Rows of the last problem solved (0: none yet).
+    last_rows: usize,
 }
 
 impl ConstrainedSolve {
@@ -145,7 +147,24 @@ impl ConstrainedSolve {
             upper: vec![0.0; mi_max],
             acceleration: vec![0.0; nv],
             qp: Qp::new(na, mi_max),
+            last_rows: 0,
         }
+    }
+
+    /// The reduced QP of the last solve (min ½ yᵀ H y s.t. l ≤ A y ≤ u, y of nv − 6 entries),
+    /// for inspection and benchmarks; `None` before the first.
+    pub fn last_problem(&self) -> Option<Problem<'_>> {
+        let (na, mi) = (self.nv - 6, self.last_rows);
+        (mi > 0).then(|| {
+            Problem::inequalities(
+                na,
+                &self.hessian,
+                &self.gradient,
+                &self.rows[..mi * na],
+                &self.lower[..mi],
+                &self.upper[..mi],
+            )
+        })
     }
 
     /// Forgets the previous active set.
@@ -173,6 +192,7 @@ impl ConstrainedSolve {
         self.null_space(n, ne)?;
         self.reduced_hessian(soles, lin, limits, n, k);
         let mi = self.inequality_rows(soles, lin, limits, k);
+        self.last_rows = mi;
         let problem = Problem::inequalities(
             na,
             &self.hessian,

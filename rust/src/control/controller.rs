@@ -231,6 +231,12 @@ impl Controller {
         Ok(())
     }
 
+    /// The QP workspace: the reduced problem of the last tick that needed it
+    /// ([`ConstrainedSolve::last_problem`]).
+    pub fn constrained(&self) -> &ConstrainedSolve {
+        &self.constrained
+    }
+
     /// Effort limits (nv − 6) [N·m or N], ∞ where the model has none.
     pub fn effort_limits(&self) -> &[f64] {
         &self.effort
