@@ -94,6 +94,7 @@ pub struct Corrected {
 const MAX_FEET: usize = 2;
 
 /// The workspace.
+#[derive(Clone)]
 pub struct ConstrainedSolve {
     nv: usize,
     /// Equality rows E ((6k + 6) × n, row-major, n = nv + 6k), reduced in place.

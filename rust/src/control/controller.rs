@@ -51,7 +51,7 @@ use super::constrained::{ConstrainedSolve, Limits, Linearisation, StanceSole};
 use super::kkt::Kkt;
 use super::qp::QpError;
 pub use super::settings::{ControllerSettings, TaskGains};
-pub use super::targets::{ControlOutput, FootTarget, Targets};
+pub use super::targets::{ControlOutput, FootTarget, Targets, TaskErrors};
 use super::wrench::{cone_excess, split_reaction, wrench_cone, zmp_of};
 
 /// A sole's state at the current tick: placement, velocity and J̇ v (world-aligned).
@@ -76,6 +76,7 @@ fn smoothstep(s: f64) -> f64 {
 }
 
 /// The controller: settings, its own dynamics workspace and the integral states.
+#[derive(Clone)]
 pub struct Controller {
     model: Model,
     settings: ControllerSettings,
@@ -157,6 +158,7 @@ impl Controller {
             .filter(|l| (l.lower + l.margin..=l.upper - l.margin).contains(&robot.posture[l.idx_q]))
             .collect();
         let output = ControlOutput {
+            errors: TaskErrors::default(),
             tau: vec![0.0; nv - 6],
             acceleration: vec![0.0; nv],
             wrenches: [Force::zero(); 2],
@@ -522,10 +524,11 @@ impl Controller {
         // Base orientation: the angular rows of its frame Jacobian.
         let (rot_d, omega_d, omega_dot_d) = targets.base;
         let (base_now, base_velocity, base_bias) = &now.base;
-        let base_acc = omega_dot_d
-            + (omega_d - base_velocity.ang) * s.base.kv
-            + log3(&(rot_d * base_now.rot.transpose())) * s.base.kp
-            - base_bias.ang;
+        let base_error = log3(&(rot_d * base_now.rot.transpose()));
+        let base_acc =
+            omega_dot_d + (omega_d - base_velocity.ang) * s.base.kv + base_error * s.base.kp
+                - base_bias.ang;
+        let mut foot_errors = [[0.0; 6]; 2];
         kkt.add_task(
             &self.base_jacobian[3 * nv..6 * nv],
             &[base_acc.x, base_acc.y, base_acc.z],
@@ -540,6 +543,7 @@ impl Controller {
             let (x, vel, bias) = &now.feet[i];
             let dp = foot.placement.trans - x.trans;
             let dr = log3(&(foot.placement.rot * x.rot.transpose()));
+            foot_errors[i] = [dp.x, dp.y, dp.z, dr.x, dr.y, dr.z];
             let lin = foot.acceleration.lin
                 + (foot.velocity.lin - vel.lin) * s.swing.kv
                 + dp * s.swing.kp
@@ -597,6 +601,13 @@ impl Controller {
         for c in 0..nv {
             kkt.add_diagonal(c, 0.0, s.regularization);
         }
+        let [h_d, _] = targets.ham;
+        self.output.errors = TaskErrors {
+            com: e,
+            ham: [h_d[0] - now.ham[0], h_d[1] - now.ham[1]],
+            base: base_error,
+            feet: foot_errors,
+        };
         (e, ham_error)
     }
 

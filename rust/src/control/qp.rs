@@ -185,6 +185,7 @@ pub struct QpStats {
 }
 
 /// The workspace of the solver.
+#[derive(Clone)]
 pub struct Qp {
     n_max: usize,
     mi_max: usize,

@@ -30,9 +30,24 @@ pub struct Targets {
     pub feet: [FootTarget; 2],
 }
 
+/// The tracking errors of one tick, target − measured, world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TaskErrors {
+    /// COM position [m].
+    pub com: V3,
+    /// HAM about the COM (x, y) [kg·m²/s].
+    pub ham: [f64; 2],
+    /// Base orientation, as a rotation vector log(R_d Rᵀ) [rad].
+    pub base: V3,
+    /// Each sole's pose (left, right): position [m], rotation vector [rad]; zero in stance.
+    pub feet: [[f64; 6]; 2],
+}
+
 /// What one tick computed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutput {
+    /// The tracking errors.
+    pub errors: TaskErrors,
     /// Joint torques (nv − 6) [N·m].
     pub tau: Vec<f64>,
     /// The accelerations v̇ (nv) the torques realise.
