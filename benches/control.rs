@@ -54,14 +54,16 @@ fn holding_targets(robot: &Robot, q: &[f64], swing_left: bool) -> Targets {
 }
 
 /// The three ticks of a robot: holding in double and in single support, and pushed in single
-/// support (base velocity 0.3 m/s forward, a 20 rad/s² pitch asked of the base).
+/// support (base velocity 0.3 m/s forward, a pitch acceleration asked of the base: 100 rad/s²
+/// of the light biped12, 20 of the humanoids, so that the cones bind).
 fn ticks(robot: &Robot, q: &[f64]) -> Vec<(&'static str, Vec<f64>, Targets)> {
     let nv = robot.model.nv;
     let still = vec![0.01; nv];
     let mut pushed = still.clone();
     pushed[0] = 0.3;
     let mut asked = holding_targets(robot, q, true);
-    asked.base.2 = V3::new(0.0, 20.0, 0.0);
+    let pitch = if robot.mass() < 20.0 { 100.0 } else { 20.0 };
+    asked.base.2 = V3::new(0.0, pitch, 0.0);
     vec![
         (
             "double_support",

@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from gzmp.config import load
-from gzmp.walking import run_experiment
+from gzmp.walking import run
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
 
@@ -71,11 +71,11 @@ def survives(config, force: float, angle: float, start: float, duration: float) 
         }
     )
     t0 = time.perf_counter()
-    _, metrics = run_experiment(cfg)
+    walk = run(cfg)
     return {
         "force": force,
-        "fell": metrics["fell"],
-        "stop_reason": metrics.get("stop_reason"),
+        "fell": walk.fell,
+        "stop_reason": walk.stop_reason,
         "wall_s": time.perf_counter() - t0,
     }
 

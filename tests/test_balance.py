@@ -13,7 +13,7 @@ import pytest
 
 import gzmp
 from gzmp import config, robots
-from gzmp.walking import run_experiment
+from gzmp.walking import Walk, run
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 ERD = robots.example_robot_data()
@@ -27,13 +27,13 @@ def g1(**overrides: object) -> config.Config:
         return config.load(EXAMPLES / "g1.toml").with_overrides({"plan.n_steps": 5, **overrides})
 
 
-def foot_force_jump(cfg: config.Config, log: dict, window: float = 0.05) -> float:
+def foot_force_jump(cfg: config.Config, walk: Walk, window: float = 0.05) -> float:
     """The largest change of a foot's normal force within 10 ms, away (± ``window``) from the
     stance changes, as a share of M g."""
-    t = np.asarray(log["t"])
+    t = np.asarray(walk.t)
     n = len(t)
-    fz = np.asarray(log["foot_wrench"]).reshape(n, 2, 6)[:, :, 2]
-    contact = np.asarray(log["contact"]).reshape(n, 2)
+    fz = np.asarray(walk.foot_wrench).reshape(n, 2, 6)[:, :, 2]
+    contact = np.asarray(walk.contact).reshape(n, 2)
     dt = t[1] - t[0]
     lag, half = round(0.01 / dt), round(window / dt)
     near = np.zeros(n, bool)
@@ -52,8 +52,8 @@ def test_g1_holds_a_forward_push_the_least_squares_controller_fell_from() -> Non
     # the first single support, no stepping: the equality-constrained controller fell from
     # 62.5 N (README, "Balance").
     cfg = g1(**{"walk.push.force": 150.0, "walk.push.start": 2.0, "walk.push.end": 2.05})
-    _, metrics = run_experiment(cfg)
-    assert not metrics["fell"], metrics["stop_reason"]
+    walk = run(cfg)
+    assert not walk.fell, walk.stop_reason
 
 
 @needs_erd
@@ -85,10 +85,10 @@ def test_a_stance_hip_near_its_limit_does_not_chatter(tmp_path: pathlib.Path) ->
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", gzmp.ModelWarning)
         cfg = config.from_dict(data, source=str(urdf))
-        log, metrics = run_experiment(cfg)
-    assert not metrics["fell"], metrics["stop_reason"]
+        walk = run(cfg)
+    assert not walk.fell, walk.stop_reason
     names = cfg.built_robot().model.joint_names
-    q = np.asarray(log["q"]).reshape(len(log["t"]), -1)
+    q = np.asarray(walk.q).reshape(len(walk.t), -1)
     hip = q[:, 7 + names.index("left_hip_roll_joint")]
     assert hip.min() < -0.17 + 0.05  # inside the limit task's band
-    assert foot_force_jump(cfg, log) <= 0.10
+    assert foot_force_jump(cfg, walk) <= 0.10

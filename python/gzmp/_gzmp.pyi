@@ -876,6 +876,21 @@ class ControlOutput:
     @property
     def base_residual(self) -> float:
         """Largest |base row| of the inverse dynamics with the planned wrenches [N, N·m]."""
+    @property
+    def zmp_commanded(self) -> _F64:
+        """The ZMP the COM task commanded before its saturation in the support polygon [m],
+        (2,)."""
+    @property
+    def zmp_saturated(self) -> bool:
+        """Whether that ZMP was clamped into the support polygon."""
+    @property
+    def active_constraints(self) -> int:
+        """Wrench-cone and effort-limit rows active at the QP's solution (0: the
+        least-squares solution and its split)."""
+    @property
+    def effort_limits_held(self) -> bool:
+        """False when the effort limits could not hold with the wrench cones (then solved
+        with the cones only)."""
 
 @final
 class Controller:

@@ -16,7 +16,8 @@
 //! there), so with x = x* + Z y, Z a basis of the equalities' null space, the problem is
 //! `min ½ yᵀ (Zᵀ H Z) y` under the inequalities moved by x*: y = 0 when none binds, and the
 //! solution is today's to the solver's tolerance by construction. Z comes from Gauss–Jordan
-//! elimination with complete pivoting of the (6k + 6) equality rows (k stance feet), so y has
+//! elimination (each row pivoting on its largest free entry) of the (6k + 6) equality rows
+//! (k stance feet), so y has
 //! nv − 6 entries — as many as the robot has joints; the QP is solved by [`super::qp`]
 //! (Goldfarb–Idnani, warm-started from the previous tick's active set). W scales forces by
 //! 1/(M g) and moments by 1/(M g ℓ), ℓ the sole's half-length.
@@ -257,30 +258,25 @@ impl ConstrainedSolve {
         }
     }
 
-    /// Gauss–Jordan elimination of E with complete pivoting: pivot columns (dependent
-    /// variables) and Z with an identity on the free ones.
+    /// Gauss–Jordan elimination of E, pivoting on each row's largest free entry: pivot
+    /// columns (dependent variables) and Z with an identity on the free ones.
     fn null_space(&mut self, n: usize, ne: usize) -> Result<(), QpError> {
         let e = &mut self.eq;
         self.is_pivot[..n].fill(false);
         let scale = e[..ne * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         for step in 0..ne {
-            let (mut best, mut br, mut bc) = (0.0, step, 0);
-            for r in step..ne {
-                for c in 0..n {
-                    if !self.is_pivot[c] && e[r * n + c].abs() > best {
-                        (best, br, bc) = (e[r * n + c].abs(), r, c);
-                    }
+            // The pivot: the largest free entry of this row (the rows are independent, so
+            // no row exchange is needed; searching one row keeps a step O(n)).
+            let (mut best, mut bc) = (0.0, 0);
+            for c in 0..n {
+                if !self.is_pivot[c] && e[step * n + c].abs() > best {
+                    (best, bc) = (e[step * n + c].abs(), c);
                 }
             }
             if best <= 1e-12 * scale {
                 // The stance rows and the base rows are independent for any floating-base
                 // tree; a rank drop is a singular sole Jacobian.
                 return Err(QpError::DependentEqualities { row: step });
-            }
-            if br != step {
-                for c in 0..n {
-                    e.swap(step * n + c, br * n + c);
-                }
             }
             let inv = 1.0 / e[step * n + bc];
             for c in 0..n {

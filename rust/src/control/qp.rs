@@ -262,7 +262,12 @@ impl Qp {
         self.u.clear();
         self.r_norm = 1.0;
         // x = −H⁻¹ g = −J Jᵀ g.
+        let zero_gradient = p.gradient[..n].iter().all(|g| *g == 0.0);
         for c in 0..n {
+            if zero_gradient {
+                self.d[c] = 0.0;
+                continue;
+            }
             self.d[c] = -dot(self.col(c, n), &p.gradient[..n]);
         }
         for i in 0..n {
@@ -380,42 +385,41 @@ impl Qp {
     /// H = L Lᵀ (lower triangle of H), then J = L⁻ᵀ (upper triangular, column-major).
     fn factor(&mut self, p: &Problem<'_>) -> Result<(), QpError> {
         let n = p.n;
-        // L into r (column-major, lower).
+        // L (row-major, lower) into r: contiguous dot products.
         let l = &mut self.r;
-        for c in 0..n {
-            for i in 0..n {
-                l[c * n + i] = if i >= c { sym(p.hessian, n, i, c) } else { 0.0 };
-            }
-        }
-        for c in 0..n {
-            let mut pivot = l[c * n + c];
-            for k in 0..c {
-                pivot -= l[k * n + c] * l[k * n + c];
-            }
-            if !(pivot > 0.0 && pivot.is_finite()) {
-                return Err(QpError::NotPositiveDefinite { column: c });
-            }
-            let pivot = pivot.sqrt();
-            l[c * n + c] = pivot;
-            for i in c + 1..n {
-                let mut s = l[c * n + i];
-                for k in 0..c {
-                    s -= l[k * n + i] * l[k * n + c];
+        for i in 0..n {
+            for c in 0..=i {
+                let (ri, rc) = (&l[i * n..i * n + c], &l[c * n..c * n + c]);
+                let s = sym(p.hessian, n, i, c) - dot(ri, rc);
+                if i == c {
+                    if !(s > 0.0 && s.is_finite()) {
+                        return Err(QpError::NotPositiveDefinite { column: c });
+                    }
+                    l[i * n + i] = s.sqrt();
+                } else {
+                    l[i * n + c] = s / l[c * n + c];
                 }
-                l[c * n + i] = s / pivot;
             }
         }
-        // J = L⁻ᵀ: solve Lᵀ J = I column by column (J upper triangular).
+        // L⁻¹ row by row (forward substitution on whole rows); its row c is J = L⁻ᵀ's
+        // column c.
         let j = &mut self.j;
-        j[..n * n].fill(0.0);
-        for c in 0..n {
-            // Column c of J: Lᵀ y = e_c, y_i = 0 for i > c.
-            for i in (0..=c).rev() {
-                let mut s = if i == c { 1.0 } else { 0.0 };
-                for k in i + 1..=c {
-                    s -= l[i * n + k] * j[c * n + k];
+        for i in 0..n {
+            let (done, rest) = j.split_at_mut(i * n);
+            let row = &mut rest[..n];
+            row.fill(0.0);
+            row[i] = 1.0;
+            for k in 0..i {
+                let coef = l[i * n + k];
+                if coef != 0.0 {
+                    for (x, y) in row[..=k].iter_mut().zip(&done[k * n..k * n + k + 1]) {
+                        *x -= coef * y;
+                    }
                 }
-                j[c * n + i] = s / l[i * n + i];
+            }
+            let inv = 1.0 / l[i * n + i];
+            for x in row[..=i].iter_mut() {
+                *x *= inv;
             }
         }
         l[..n * n].fill(0.0);

@@ -356,6 +356,28 @@ impl PyControlOutput {
     fn base_residual(&self) -> f64 {
         self.inner.base_residual
     }
+    /// The ZMP the COM task commanded before its saturation in the support polygon [m], (2,).
+    #[getter]
+    fn zmp_commanded<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        array(py, &self.inner.zmp_commanded, &[2])
+    }
+    /// Whether that ZMP was clamped into the support polygon.
+    #[getter]
+    fn zmp_saturated(&self) -> bool {
+        self.inner.zmp_saturated
+    }
+    /// Wrench-cone and effort-limit rows active at the QP's solution (0: the least-squares
+    /// solution and its split).
+    #[getter]
+    fn active_constraints(&self) -> usize {
+        self.inner.active_constraints
+    }
+    /// False when the effort limits could not hold with the wrench cones (then solved with
+    /// the cones only).
+    #[getter]
+    fn effort_limits_held(&self) -> bool {
+        self.inner.effort_limits_held
+    }
 }
 
 /// The pattern controller of `robot` (task-space inverse dynamics with contact); see
