@@ -247,7 +247,9 @@ def test_zmp_off_the_support_too_long_stops_the_walk_there() -> None:
     """The support criterion runs inside the loop: the walk ends at its detection time."""
     common = {"n_steps": 4, "push_angle": 1.5708, "push_start": 2.5, "push_end": 2.6,
               "outside_support_limit": 0.002}  # fmt: skip
-    log, m = run("general_predicted", push=15.3, **common)
+    # 30 N: the contact QP (wrench cones, saturated capture-point feedback) keeps the ZMP on
+    # the support through 25 N, where the least-squares controller lost it at 15.3 N.
+    log, m = run("general_predicted", push=30.0, **common)
     assert m["fell"] and "support polygon" in m["stop_reason"]
     dt = log["dt"]
     assert m["fell_at_s"] == pytest.approx(log["t"][-1], abs=2 * dt)
