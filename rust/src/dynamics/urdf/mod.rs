@@ -13,6 +13,7 @@
 
 pub mod inertia;
 pub mod mesh;
+pub mod srdf;
 pub mod xml;
 
 use std::collections::{HashMap, HashSet};
@@ -155,7 +156,9 @@ fn primitive(link: &str, geometry: &GeometryDesc) -> Result<Option<Shape>> {
             vec![*radius, *length]
         }
         GeometryDesc::Sphere { radius } => vec![*radius],
-        GeometryDesc::Mesh { .. } | GeometryDesc::Unknown(_) => return Ok(None),
+        GeometryDesc::Mesh { .. } | GeometryDesc::Unknown(_) | GeometryDesc::Dropped(_) => {
+            return Ok(None)
+        }
     };
     if let Some(x) = sizes.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
         return Err(bad(format!(
@@ -261,12 +264,23 @@ impl Builder<'_> {
             _ if absent => (f64::NEG_INFINITY, f64::INFINITY),
             _ => (value(lim.lower), value(lim.upper)),
         };
-        if lower.is_nan() || upper.is_nan() || lower > upper {
+        if lower.is_nan() || upper.is_nan() {
             return Err(bad(format!(
-                "joint {:?}: limits must satisfy lower ≤ upper, got [{lower}, {upper}]",
+                "joint {:?}: limits must be numbers, got [{lower}, {upper}]",
                 joint.name
             )));
         }
+        let (lower, upper) = if lower > upper {
+            // PyBullet's convention for a joint without limits (lower = 0, upper = -1).
+            self.warnings.push(format!(
+                "joint {:?}: <limit lower=\"{lower}\" upper=\"{upper}\">: lower > upper, read as \
+                 no position limit (PyBullet's convention)",
+                joint.name
+            ));
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (lower, upper)
+        };
         let kind = match joint.kind {
             JointType::Revolute => JointKind::Revolute { axis },
             JointType::Continuous => JointKind::RevoluteUnbounded { axis },
@@ -343,6 +357,10 @@ impl Builder<'_> {
                             continue;
                         }
                     }
+                }
+                GeometryDesc::Dropped(why) => {
+                    self.warnings.push(format!("link {:?}: {why}", l.name));
+                    continue;
                 }
                 GeometryDesc::Unknown(kind) => {
                     self.warnings.push(format!(

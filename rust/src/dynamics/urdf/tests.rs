@@ -200,5 +200,58 @@ fn collision_meshes_become_hulls_and_missing_ones_are_warnings() {
     assert!(t.collisions.is_empty() && t.warnings.iter().any(|w| w.contains("foot.stl")));
     let zero_scale = text.replace("0.2 0.1 0.02", "0 1 1");
     assert!(load(&zero_scale).unwrap_err().to_string().contains("scale"));
+    // Four numbers: urdfdom drops the collision element (Pinocchio loads without it), so do we.
+    let four = text.replace("0.2 0.1 0.02", "0.2 0.1 0.02 1");
+    std::fs::write(&path, &four).unwrap();
+    let m = model_from_urdf_file(&path, &UrdfOptions::default()).unwrap();
+    assert!(m.collisions.is_empty());
+    assert!(
+        m.warnings.iter().any(|w| w.contains("link \"foot\"")
+            && w.contains("scale=\"0.2 0.1 0.02 1\"")
+            && w.contains("dropped")),
+        "{:?}",
+        m.warnings
+    );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn what_urdfdom_reads_past_loads_with_a_warning() {
+    // An XML declaration after blank lines (XML wants it first; TinyXML reads past them).
+    let text = format!(
+        "\n  \n{}",
+        robot(&format!(
+            "{}{}",
+            link(
+                "a",
+                "1",
+                r#"ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01""#
+            ),
+            joint("j", "revolute", "a")
+        ))
+    );
+    let m = load(&text).unwrap();
+    assert_eq!(m.joint_names(), ["j"]);
+    assert!(
+        m.warnings
+            .iter()
+            .any(|w| w.contains("<?xml") && w.contains("blank")),
+        "{:?}",
+        m.warnings
+    );
+    // lower > upper: PyBullet's "no limit".
+    let swapped = text.replace(r#"lower="-1" upper="1""#, r#"lower="0" upper="-1""#);
+    let m = load(&swapped).unwrap();
+    assert_eq!(
+        (m.bodies[1].lower, m.bodies[1].upper),
+        (f64::NEG_INFINITY, f64::INFINITY)
+    );
+    assert_eq!(m.bodies[1].effort, 1.0, "the effort limit is kept");
+    assert!(
+        m.warnings
+            .iter()
+            .any(|w| w.contains("joint \"j\"") && w.contains("lower > upper")),
+        "{:?}",
+        m.warnings
+    );
 }

@@ -63,6 +63,8 @@ pub enum GeometryDesc {
     },
     /// A geometry element this reader does not know (kept for a warning).
     Unknown(String),
+    /// A geometry read past, with why (kept for a warning).
+    Dropped(String),
 }
 
 /// `<collision>`.
@@ -200,6 +202,14 @@ fn repair(text: &str) -> Option<(String, Vec<String>)> {
                 out.extend(declaration.chars().map(|c| if c == '\n' { c } else { ' ' }));
                 rest = &text[lead + end + 2..];
                 notes.push("the XML declaration is malformed; it is ignored".to_string());
+            } else if lead > 0 && declaration.starts_with("<?xml") {
+                // XML wants the declaration first; TinyXML (urdfdom) reads past blank lines.
+                rest = &text[lead..];
+                notes.push(format!(
+                    "the XML declaration <?xml …?> comes after {lead} blank character{} (XML \
+                     wants it first); they are ignored",
+                    if lead == 1 { "" } else { "s" }
+                ));
             }
         }
     }
@@ -423,13 +433,22 @@ fn read_geometry(node: Node<'_, '_>, owner: &str) -> Res<GeometryDesc> {
                 Some(f) if !f.trim().is_empty() => f.trim().to_string(),
                 _ => return Err(format!("{owner}: <mesh> has no \"filename\" attribute")),
             };
-            // urdfdom wants three numbers; a single one (uniform scale) is read too.
+            // urdfdom wants three numbers; a single one (uniform scale) is read too. Another
+            // count makes urdfdom drop the collision element (Pinocchio loads without it): so
+            // does this reader, with a note.
             let scale = match shape
                 .attribute("scale")
                 .map(|s| s.split_whitespace().count())
             {
                 Some(1) => [required(shape, "scale", owner)?; 3],
-                _ => vector(shape, "scale", owner, [1.0; 3])?,
+                Some(0 | 3) | None => vector(shape, "scale", owner, [1.0; 3])?,
+                Some(n) => {
+                    return Ok(GeometryDesc::Dropped(format!(
+                        "<mesh filename={filename:?} scale=\"{}\">: {n} numbers, 3 expected; \
+                         the collision mesh is dropped (as urdfdom drops it)",
+                        shape.attribute("scale").unwrap_or_default()
+                    )))
+                }
             };
             GeometryDesc::Mesh { filename, scale }
         }
