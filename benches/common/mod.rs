@@ -46,7 +46,7 @@ pub fn biped_robot() -> Robot {
     let d = RobotDescription {
         left_foot: "l_sole".into(),
         right_foot: "r_sole".into(),
-        sole_size: [0.14, 0.08],
+        sole_size: Some([0.14, 0.08]),
         posture,
         ..Default::default()
     };

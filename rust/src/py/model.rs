@@ -399,6 +399,36 @@ impl PyModel {
         Ok(Self::wrap(model))
     }
 
+    /// Reads an SRDF for this model as Pinocchio's `loadReferenceConfigurations` and
+    /// `loadRotorParameters` do: a dict with `configurations` ({name: q (nq,)}, e.g.
+    /// "half_sitting"), `armature` ({joint: rotor inertia × gear ratio² [kg·m²]}), `name` (the
+    /// SRDF's robot name) and `notes` (what was read past: values of the wrong count, a
+    /// non-unit quaternion, …). Raises `InvalidModelError` for a file that is not an SRDF.
+    fn read_srdf<'py>(
+        &self,
+        py: Python<'py>,
+        path: std::path::PathBuf,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let model = self.model.clone();
+        let srdf = guarded_detached(py, move || {
+            crate::dynamics::urdf::srdf::srdf_from_file(&model, &path)
+        })?;
+        let out = pyo3::types::PyDict::new(py);
+        let configurations = pyo3::types::PyDict::new(py);
+        for (name, q) in &srdf.configurations {
+            configurations.set_item(name, super::generator::array(py, q, &[q.len()])?)?;
+        }
+        out.set_item("configurations", configurations)?;
+        let armature = pyo3::types::PyDict::new(py);
+        for rotor in &srdf.rotors {
+            armature.set_item(&rotor.joint, rotor.armature())?;
+        }
+        out.set_item("armature", armature)?;
+        out.set_item("name", &srdf.name)?;
+        out.set_item("notes", PyList::new(py, &srdf.notes)?)?;
+        Ok(out)
+    }
+
     /// What the loader tolerated, one message each naming the link or joint: questionable
     /// inertias (point masses, semi-definite or round-off tensors — clamped —, triangle
     /// inequality, massless links with inertia), collision meshes not loaded, repeated

@@ -10,7 +10,7 @@ use super::errors::{guarded, invalid};
 use super::generator::array;
 use super::model::PyModel;
 use crate::dynamics::spatial::V3;
-use crate::robot::{Robot, RobotDescription};
+use crate::robot::{PostureSource, Robot, RobotDescription};
 
 /// A robot ready to walk: its model (reduced by the locked joints, with a frame at each sole
 /// centre) and its soles, base, posture and stance geometry.
@@ -33,17 +33,17 @@ impl PyRobot {
 }
 
 /// `sole_offset`: None, one (3,) offset for both soles, or (2, 3) for (left, right).
-fn sole_offsets(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<[V3; 2]> {
+fn sole_offsets(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<[V3; 2]>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok([V3::zeros(); 2]);
+        return Ok(None);
     };
     let a = to_array(py, obj, "sole_offset")?;
     match a.shape.as_slice() {
-        [3] => Ok([V3::from_column_slice(&a.data); 2]),
-        [2, 3] => Ok([
+        [3] => Ok(Some([V3::from_column_slice(&a.data); 2])),
+        [2, 3] => Ok(Some([
             V3::from_column_slice(&a.data[..3]),
             V3::from_column_slice(&a.data[3..]),
-        ]),
+        ])),
         _ => Err(invalid(
             py,
             format!(
@@ -74,16 +74,17 @@ pub fn py_resolve_path(
 impl PyRobot {
     /// Resolves the names on `model` (a floating-base gzmp.Model); see `gzmp._gzmp.pyi`.
     #[new]
-    #[pyo3(signature = (model, *, left_foot, right_foot, sole_size, sole_offset = None,
+    #[pyo3(signature = (model, *, left_foot, right_foot, sole_size = None, sole_offset = None,
                         base = None, posture = None, locked_joints = None, com_height = None,
-                        armature = 0.0, joint_armature = None, name = None))]
+                        armature = 0.0, joint_armature = None, name = None, reference = None,
+                        sole_forward = 0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         model: &PyModel,
         left_foot: String,
         right_foot: String,
-        sole_size: &Bound<'_, PyAny>,
+        sole_size: Option<&Bound<'_, PyAny>>,
         sole_offset: Option<&Bound<'_, PyAny>>,
         base: Option<String>,
         posture: Option<&Bound<'_, PyDict>>,
@@ -92,8 +93,20 @@ impl PyRobot {
         armature: f64,
         joint_armature: Option<&Bound<'_, PyDict>>,
         name: Option<String>,
+        reference: Option<&Bound<'_, PyAny>>,
+        sole_forward: f64,
     ) -> PyResult<Self> {
-        let size = to_vector(py, sole_size, "sole_size", 2)?;
+        let size = match sole_size.filter(|s| !s.is_none()) {
+            Some(s) => {
+                let v = to_vector(py, s, "sole_size", 2)?;
+                Some([v[0], v[1]])
+            }
+            None => None,
+        };
+        let reference = match reference.filter(|r| !r.is_none()) {
+            Some(r) => Some(to_vector(py, r, "reference", model.inner().nq)?),
+            None => None,
+        };
         let by_joint =
             |table: Option<&Bound<'_, PyDict>>, what: &str| -> PyResult<Vec<(String, f64)>> {
                 let mut out = Vec::new();
@@ -114,8 +127,10 @@ impl PyRobot {
             left_foot,
             right_foot,
             sole_offset: sole_offsets(py, sole_offset)?,
-            sole_size: [size[0], size[1]],
+            sole_size: size,
+            sole_forward,
             base,
+            reference,
             posture: joints,
             locked_joints: locked_joints.unwrap_or_default(),
             com_height,
@@ -183,11 +198,27 @@ impl PyRobot {
         (l(0), l(1))
     }
 
-    /// Sole box (length, width) [m].
+    /// Sole box (length, width) [m] (given, or derived from the feet's collision geometry).
     #[getter]
     fn sole_size(&self) -> (f64, f64) {
         let s = self.robot.soles[0].size;
         (s[0], s[1])
+    }
+
+    /// The sole centres in the named foot frames, ((3,), (3,)) for (left, right) [m].
+    #[getter]
+    fn sole_offset(&self) -> ([f64; 3], [f64; 3]) {
+        let r = &self.robot;
+        let offset = |i: usize| {
+            let named = r
+                .model
+                .frame_index(&r.soles[i].link)
+                .unwrap_or(r.soles[i].frame);
+            let (a, b) = (&r.model.frames[named], &r.model.frames[r.soles[i].frame]);
+            let t = a.placement.inverse().compose(&b.placement).trans;
+            [t.x, t.y, t.z]
+        };
+        (offset(0), offset(1))
     }
 
     /// The base frame's name.
@@ -242,6 +273,78 @@ impl PyRobot {
     #[getter]
     fn leg_length(&self) -> f64 {
         self.robot.leg_length
+    }
+
+    /// COM height above the soles with straight legs [m].
+    #[getter]
+    fn straight_com_height(&self) -> f64 {
+        self.robot.straight_com_height
+    }
+
+    /// Where the posture came from: "given" (joint values of the description), "reference"
+    /// (a reference configuration, e.g. the SRDF's) or "crouch" (solved: none was given).
+    #[getter]
+    fn posture_source(&self) -> &'static str {
+        match self.robot.posture_source {
+            PostureSource::Given => "given",
+            PostureSource::Reference => "reference",
+            PostureSource::Crouch => "crouch",
+        }
+    }
+
+    /// The legs, (left, right): each a list of (joint name, role), hip first; roles are
+    /// "hip yaw", "hip roll", "hip pitch", "knee", "ankle pitch", "ankle roll", "leg joint".
+    #[getter]
+    fn legs(&self) -> (Vec<(String, &'static str)>, Vec<(String, &'static str)>) {
+        let leg = |i: usize| {
+            self.robot.legs[i]
+                .joints
+                .iter()
+                .map(|j| (j.name.clone(), j.role.label()))
+                .collect()
+        };
+        (leg(0), leg(1))
+    }
+
+    /// What was derived or tolerated building the robot (the crouch, clamped values).
+    #[getter]
+    fn notes(&self) -> Vec<String> {
+        self.robot.notes.clone()
+    }
+
+    /// The default walk for steps of `single_support` + `double_support` [s]: a dict with
+    /// `stride`, `step_width` and `swing_height` [m], checked on the key poses of a walk
+    /// (`gzmp.robots` docs); raises `InvalidArgumentError` naming the setting to change when
+    /// no stride reaches.
+    #[pyo3(signature = (single_support = 0.85, double_support = 0.15))]
+    fn default_gait<'py>(
+        &self,
+        py: Python<'py>,
+        single_support: f64,
+        double_support: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if !(single_support.is_finite() && single_support > 0.0)
+            || !(double_support.is_finite() && double_support >= 0.0)
+        {
+            return Err(invalid(
+                py,
+                format!(
+                    "single_support must be > 0 and double_support >= 0 [s], got \
+                     {single_support} and {double_support}"
+                ),
+            ));
+        }
+        let robot = self.robot.clone();
+        let gait = super::errors::guarded_detached(py, move || {
+            robot
+                .default_gait(single_support, double_support)
+                .map_err(|e| crate::error::Error::InvalidArgument(e.to_string()))
+        })?;
+        let d = PyDict::new(py);
+        d.set_item("stride", gait.stride)?;
+        d.set_item("step_width", gait.step_width)?;
+        d.set_item("swing_height", gait.swing_height)?;
+        Ok(d)
     }
 
     fn __repr__(&self) -> String {
