@@ -9,6 +9,7 @@
 //!   its split over the feet).
 
 pub mod controller;
+pub mod diagnosis;
 pub mod kkt;
 pub mod prediction;
 pub mod stance;

@@ -9,11 +9,14 @@
 //! its rate, and the ZMP offset d = S Ḣ / (M g) that the generator previews as the known term of
 //! the exact ZMP equation (see `shared/notes/walking.md`).
 
+use super::diagnosis::{
+    diagnose_plan, CheckedSample, Phase, RefusedSample, SampleContext, CHECKED_PERIOD, MAX_SCANNED,
+};
 use super::stance::{posture_guess, PlanPose, StanceSolver, StanceTasks};
 use crate::dynamics::centroidal::centroidal_map;
 use crate::dynamics::configuration::{checked_configuration, difference};
 use crate::dynamics::Data;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::invalid;
 use crate::pattern::models::ham_rate_zmp_shift;
 use crate::robot::Robot;
@@ -49,6 +52,27 @@ fn stencil(k: usize, n: usize, dt: f64) -> (usize, usize, f64) {
         _ if k == n - 1 => (n - 2, n - 1, dt),
         _ => (k - 1, k + 1, 2.0 * dt),
     }
+}
+
+/// Whether sole `i` (0 left) stands still at sample `k` of `plan` (it does not move from the
+/// samples before and after: the plan holds a standing foot exactly).
+fn standing_still(plan: &[PlanPose], k: usize, i: usize) -> bool {
+    let at = |j: usize| if i == 0 { plan[j].left } else { plan[j].right };
+    let still = |a: usize, b: usize| {
+        (at(a).trans - at(b).trans).amax() < 1e-12 && (at(a).rot - at(b).rot).amax() < 1e-12
+    };
+    (k == 0 || still(k - 1, k)) && (k + 1 >= plan.len() || still(k, k + 1))
+}
+
+/// The COM's height above the standing soles at sample `k` [m].
+fn com_height(plan: &[PlanPose], k: usize) -> f64 {
+    let p = &plan[k];
+    let ground = match (standing_still(plan, k, 0), standing_still(plan, k, 1)) {
+        (true, false) => p.left.trans.z,
+        (false, true) => p.right.trans.z,
+        _ => p.left.trans.z.min(p.right.trans.z),
+    };
+    p.com.z - ground
 }
 
 /// Predicts q, v and the centroidal momentum of `robot` along `plan` (period `dt` [s]).
@@ -97,6 +121,10 @@ pub fn predict_momentum(
         None => posture_guess(robot, plan[0].com, 0.0),
     };
     let mut qs = Vec::with_capacity(n * nq);
+    let mut refused: Vec<RefusedSample> = Vec::new();
+    let mut checked: Vec<CheckedSample> = Vec::new();
+    let every = ((CHECKED_PERIOD / dt).round() as usize).max(1);
+    let mut last_solved: Option<Vec<f64>> = None;
     let mut iterations = Vec::with_capacity(n);
     let mut max_residual: f64 = 0.0;
     for (k, target) in plan.iter().enumerate() {
@@ -104,20 +132,56 @@ pub fn predict_momentum(
             q = checked_configuration(model, &g[k * nq..(k + 1) * nq], "q_guess")?;
         }
         let limit = if k == 0 { 200 } else { 50 };
-        let solved = solver.solve(model, target, &mut q, STANCE_TOLERANCE, limit);
-        let s = solved.map_err(|f| {
-            invalid!(
-                "the plan is not reachable at sample {k} (t = {:.3} s): the stance tasks (soles, COM \
-                 {:?}, upright base) leave a {}; the legs are too short for this COM height and \
-                 stride (lower com_height or shorten the step)",
-                k as f64 * dt,
-                [target.com.x, target.com.y, target.com.z],
-                f.describe()
-            )
-        })?;
-        max_residual = max_residual.max(s.residual);
-        iterations.push(s.iterations);
+        let start = q.clone();
+        match solver.solve(model, target, &mut q, STANCE_TOLERANCE, limit) {
+            Ok(s) => {
+                max_residual = max_residual.max(s.residual);
+                iterations.push(s.iterations);
+                last_solved = Some(q.clone());
+                if k % every == 0 {
+                    let phase = |i: usize| {
+                        if standing_still(plan, k, i) {
+                            Phase::Stance
+                        } else {
+                            Phase::Swing
+                        }
+                    };
+                    checked.push(CheckedSample {
+                        pose: *target,
+                        phases: [phase(0), phase(1)],
+                        start: q.clone(),
+                    });
+                }
+            }
+            Err(failure) => {
+                // Keep going: the hint must reach every refused sample of the plan.
+                let sole = |j: usize, i: usize| if i == 0 { plan[j].left } else { plan[j].right };
+                let standing = |j: usize, i: usize| standing_still(plan, j, i);
+                let context = SampleContext::of(k, n, dt, &sole, &standing, com_height(plan, k));
+                refused.push(RefusedSample {
+                    pose: *target,
+                    start,
+                    failure,
+                    context,
+                });
+                if refused.len() >= MAX_SCANNED {
+                    break;
+                }
+                q = match &last_solved {
+                    Some(good) => good.clone(),
+                    None => posture_guess(robot, target.com, 0.0),
+                };
+                continue;
+            }
+        }
         qs.extend_from_slice(&q);
+    }
+    if !refused.is_empty() {
+        let why = diagnose_plan(robot, refused, &checked, STANCE_TOLERANCE, 50).map_or_else(
+            || "the plan is not reachable".to_string(),
+            |u| u.to_string(),
+        );
+        return Err(Error::InvalidArgument(why));
     }
     // v by central differences on the manifold.
     let mut v = vec![0.0; n * nv];

@@ -76,13 +76,104 @@ pub struct StanceSolution {
     pub residual: f64,
 }
 
-/// Why a solve failed: the residual left and the joints that ended at a limit (typed, so that
-/// callers add their context — the sample, the time — to the message).
+/// The task rows of the stance solve (see [`TASK_ROWS`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StanceTask {
+    /// Rows 0–2: the left sole's position.
+    LeftSolePosition,
+    /// Rows 3–5: the left sole's orientation.
+    LeftSoleOrientation,
+    /// Rows 6–8: the right sole's position.
+    RightSolePosition,
+    /// Rows 9–11: the right sole's orientation.
+    RightSoleOrientation,
+    /// Rows 12–14: the COM.
+    Com,
+    /// Rows 15–17: the base orientation.
+    BaseOrientation,
+}
+
+impl StanceTask {
+    /// The task of residual row `row`.
+    pub fn of_row(row: usize) -> Self {
+        match row / 3 {
+            0 => Self::LeftSolePosition,
+            1 => Self::LeftSoleOrientation,
+            2 => Self::RightSolePosition,
+            3 => Self::RightSoleOrientation,
+            4 => Self::Com,
+            _ => Self::BaseOrientation,
+        }
+    }
+
+    /// "the right sole's position", … for messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::LeftSolePosition => "the left sole's position",
+            Self::LeftSoleOrientation => "the left sole's orientation",
+            Self::RightSolePosition => "the right sole's position",
+            Self::RightSoleOrientation => "the right sole's orientation",
+            Self::Com => "the COM",
+            Self::BaseOrientation => "the base orientation",
+        }
+    }
+
+    /// The residual's unit: "m" or "rad".
+    pub fn unit(self) -> &'static str {
+        match self {
+            Self::LeftSolePosition | Self::RightSolePosition | Self::Com => "m",
+            _ => "rad",
+        }
+    }
+}
+
+/// Which limit of a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitSide {
+    /// The lower limit.
+    Lower,
+    /// The upper limit.
+    Upper,
+}
+
+impl LimitSide {
+    /// "lower" or "upper".
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Lower => "lower",
+            Self::Upper => "upper",
+        }
+    }
+}
+
+/// The joint limit that holds the solve back: of the joints at a limit, the one the
+/// unconstrained task step pushes hardest beyond it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BindingLimit {
+    /// The joint's name.
+    pub joint: String,
+    /// Its body (index in the model's bodies).
+    pub body: usize,
+    /// Which limit.
+    pub side: LimitSide,
+    /// The limit's value [rad or m].
+    pub limit: f64,
+    /// How far the task step pushes beyond it [rad or m].
+    pub push: f64,
+}
+
+/// Why a solve failed, typed so that callers add their context (the sample, the time, the
+/// plan; [`super::diagnosis`]): the largest residual and its task, the limit that binds (none:
+/// the target is out of the legs' reach, or a singular stance), the joints at their limits.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}", self.describe())]
 pub struct StanceFailure {
     /// Largest task residual [m or rad].
     pub residual: f64,
+    /// The task of the largest residual.
+    pub task: StanceTask,
+    /// The joint limit that binds, if one does.
+    pub binding: Option<BindingLimit>,
     /// Names of the joints at a position limit in the last iterate.
     pub at_limits: Vec<String>,
     /// Iterations run.
@@ -90,16 +181,27 @@ pub struct StanceFailure {
 }
 
 impl StanceFailure {
-    /// "residual 3.1e-2; joints at their limits: [..]" for error messages.
+    /// "residual 3.1e-2 m on the right sole's position; joint "X" at its lower limit -0.520"
+    /// for error messages.
     pub fn describe(&self) -> String {
-        if self.at_limits.is_empty() {
-            format!("residual {:.2e}", self.residual)
-        } else {
-            format!(
-                "residual {:.2e}; joints at their limits: {:?}",
-                self.residual, self.at_limits
-            )
+        let mut out = format!(
+            "residual {:.2e} {} on {}",
+            self.residual,
+            self.task.unit(),
+            self.task.label()
+        );
+        if let Some(b) = &self.binding {
+            out += &format!(
+                "; joint {:?} at its {} limit {:.4}",
+                b.joint,
+                b.side.label(),
+                b.limit
+            );
         }
+        if !self.at_limits.is_empty() {
+            out += &format!("; joints at their limits: {:?}", self.at_limits);
+        }
+        out
     }
 }
 
@@ -273,14 +375,15 @@ impl StanceSolver {
             0
         };
         Self::clamp(model, q);
-        let mut norm = f64::INFINITY;
         for it in 0..=max_iterations {
             placements(model, &mut self.data, q);
             self.residual(model, target);
-            norm = self.r.amax();
+            let norm = self.r.amax();
             if !norm.is_finite() {
                 return Err(StanceFailure {
                     residual: norm,
+                    task: StanceTask::Com,
+                    binding: None,
                     at_limits: Vec::new(),
                     iterations: it,
                 });
@@ -303,11 +406,7 @@ impl StanceSolver {
                 self.normal[(i, i)] += mu;
             }
             let Some(chol) = self.normal.clone().cholesky() else {
-                return Err(StanceFailure {
-                    residual: norm,
-                    at_limits: self.at_limits(model, q),
-                    iterations: it,
-                });
+                return Err(self.failure(model, q, target, it));
             };
             // Task step Jᵀ y with (J Jᵀ + μ) y = −r.
             self.rhs.copy_from(&self.r);
@@ -340,23 +439,79 @@ impl StanceSolver {
             q.copy_from_slice(&self.next);
             Self::clamp(model, q);
         }
-        Err(StanceFailure {
-            residual: norm,
-            at_limits: self.at_limits(model, q),
-            iterations: max_iterations,
-        })
+        Err(self.failure(model, q, target, max_iterations))
+    }
+
+    /// The failure at `q`: the residual and its task, and the limit the unconstrained task
+    /// step pushes hardest against.
+    fn failure(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        target: &PlanPose,
+        iterations: usize,
+    ) -> StanceFailure {
+        placements(model, &mut self.data, q);
+        self.residual(model, target);
+        let row = self.r.iamax();
+        let residual = self.r[row].abs();
+        let task = StanceTask::of_row(row);
+        let at_limits = self.at_limits(model, q);
+        self.jacobian(model, q);
+        let mu = 1e-10 + 1e-6 * residual * residual;
+        self.normal.gemm(1.0, &self.jac, &self.jac.transpose(), 0.0);
+        for i in 0..TASK_ROWS {
+            self.normal[(i, i)] += mu;
+        }
+        let mut binding: Option<BindingLimit> = None;
+        if let Some(chol) = self.normal.clone().cholesky() {
+            self.rhs.copy_from(&self.r);
+            self.rhs.neg_mut();
+            chol.solve_mut(&mut self.rhs);
+            self.step.gemv(1.0, &self.jac.transpose(), &self.rhs, 0.0);
+            for (body, b) in model.bodies.iter().enumerate() {
+                let JointKind::Revolute { .. } = b.kind else {
+                    continue;
+                };
+                let (x, dx) = (q[b.idx_q], self.step[b.idx_v]);
+                let (side, limit, push) = if x <= b.lower + 1e-9 && dx < 0.0 {
+                    (LimitSide::Lower, b.lower, -dx)
+                } else if x >= b.upper - 1e-9 && dx > 0.0 {
+                    (LimitSide::Upper, b.upper, dx)
+                } else {
+                    continue;
+                };
+                if push > 1e-9 && binding.as_ref().is_none_or(|w| push > w.push) {
+                    binding = Some(BindingLimit {
+                        joint: b.joint_name.clone(),
+                        body,
+                        side,
+                        limit,
+                        push,
+                    });
+                }
+            }
+        }
+        StanceFailure {
+            residual,
+            task,
+            binding,
+            at_limits,
+            iterations,
+        }
     }
 }
 
-/// A starting guess for the stance solver: the posture with the base above `com` by the
-/// posture's own base-to-COM offset.
+/// A starting guess for the stance solver: the posture turned by `yaw` [rad], its root placed
+/// so that its COM is at `com` (the posture's root is at the origin, turned into the walking
+/// frame: its COM offset turns with the heading).
 pub fn posture_guess(robot: &Robot, com: V3, yaw: f64) -> Vec<f64> {
     let model = &robot.model;
     let mut q = robot.posture.clone();
     let mut data = Data::new(model);
     let c0 = crate::dynamics::centroidal::com_at(model, &mut data, &q);
-    let rot = crate::dynamics::kinematics::yaw_rotation(yaw);
-    let base = com - rot * c0;
+    let rot = crate::dynamics::kinematics::yaw_rotation(yaw) * robot.root_rotation();
+    let base = com - crate::dynamics::kinematics::yaw_rotation(yaw) * c0;
     q[..3].copy_from_slice(base.as_slice());
     let quat = nalgebra::UnitQuaternion::from_matrix(&rot);
     q[3..7].copy_from_slice(&[quat.i, quat.j, quat.k, quat.w]);

@@ -1,14 +1,17 @@
 //! Before a walk: can the robot reach its plan? The generator's open-loop pattern gives the COM
 //! path; the stance kinematics ([`crate::control::stance`]) is solved along it every
 //! [`CHECK_PERIOD`] with the soles where the plan puts them — the same equations the walk's
-//! start and the momentum prediction solve. A sample it cannot meet is an error naming the
-//! time and the joints at their limits, before anything is simulated.
+//! start and the momentum prediction solve. A sample it cannot meet is an error before anything
+//! is simulated, worded as the prediction's ([`crate::control::diagnosis`]): the time, the step
+//! and the feet's phases, the binding joint limit, and a setting to try.
 
+use crate::control::diagnosis::{
+    diagnose_plan, CheckedSample, Phase, RefusedSample, SampleContext, CHECKED_PERIOD, MAX_SCANNED,
+};
 use crate::control::stance::{posture_guess, PlanPose, StanceSolver, StanceTasks};
 use crate::dynamics::kinematics::yaw_rotation;
 use crate::dynamics::spatial::{M3, V3};
-use crate::error::Result;
-use crate::invalid;
+use crate::error::{Error, Result};
 use crate::pattern::Generator;
 use crate::robot::Robot;
 
@@ -34,6 +37,10 @@ pub fn check_reachable(
     let mut solver = StanceSolver::new(model, StanceTasks::of(robot), &robot.posture)?;
     let stride = ((CHECK_PERIOD / (sim_dt * ratio as f64)).round() as usize).max(1);
     let mut q = Vec::new();
+    let mut refused: Vec<RefusedSample> = Vec::new();
+    let mut checked: Vec<CheckedSample> = Vec::new();
+    let every = ((CHECKED_PERIOD / (sim_dt * ratio as f64)).round() as usize).max(1);
+    let mut last_solved: Option<Vec<f64>> = None;
     for k in (0..plan.len()).step_by(stride) {
         let n = k * ratio;
         let [l, r] = [plan.feet[0].target(n), plan.feet[1].target(n)];
@@ -47,18 +54,59 @@ pub fn check_reachable(
         if q.is_empty() {
             q = posture_guess(robot, pose.com, yaw);
         }
-        solver
-            .solve(model, &pose, &mut q, 1e-8, if k == 0 { 200 } else { 50 })
-            .map_err(|f| {
-                invalid!(
-                    "the plan is not reachable at t = {:.3} s (generator sample {k}): the soles \
-                     where the plan puts them with the COM at {:.3} m leave a {}; lower the COM \
-                     height, shorten the step or widen the joint limits",
-                    n as f64 * sim_dt,
-                    plan.com_height,
-                    f.describe()
-                )
-            })?;
+        let start = q.clone();
+        let iterations = if k == 0 { 200 } else { 50 };
+        if let Err(failure) = solver.solve(model, &pose, &mut q, 1e-8, iterations) {
+            // Keep going: the hint must reach every refused sample of the plan.
+            let feet = &plan.feet;
+            let sole = |j: usize, i: usize| feet[i].target(j).placement;
+            let standing = |j: usize, i: usize| feet[i].contact[j];
+            let mut context = SampleContext::of(
+                n,
+                plan.len() * ratio,
+                sim_dt,
+                &sole,
+                &standing,
+                plan.com_height,
+            );
+            context.sample = k;
+            refused.push(RefusedSample {
+                pose,
+                start,
+                failure,
+                context,
+            });
+            if refused.len() >= MAX_SCANNED {
+                break;
+            }
+            q = match &last_solved {
+                Some(good) => good.clone(),
+                None => posture_guess(robot, pose.com, yaw),
+            };
+        } else {
+            last_solved = Some(q.clone());
+            if k % every < stride {
+                let phase = |i: usize| {
+                    if plan.feet[i].contact[n] {
+                        Phase::Stance
+                    } else {
+                        Phase::Swing
+                    }
+                };
+                checked.push(CheckedSample {
+                    pose,
+                    phases: [phase(0), phase(1)],
+                    start: q.clone(),
+                });
+            }
+        }
     }
-    Ok(())
+    if refused.is_empty() {
+        return Ok(());
+    }
+    let why = diagnose_plan(robot, refused, &checked, 1e-8, 50).map_or_else(
+        || "the plan is not reachable".to_string(),
+        |u| u.to_string(),
+    );
+    Err(Error::InvalidArgument(why))
 }
