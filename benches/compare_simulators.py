@@ -121,12 +121,12 @@ def example_robot_data() -> pathlib.Path:
 
 
 def biped12() -> Robot:
-    model = gzmp.models.biped12()
+    model = gzmp.robots.biped12().model
     q = model.neutral()
     q[2] = 0.4355992681111613 - 1e-4
     for k, value in [(9, -0.35), (10, 0.7), (11, -0.35), (15, -0.35), (16, 0.7), (17, -0.35)]:
         q[k] = value
-    text = gzmp.models.biped12_path().read_text()
+    text = gzmp.robots.urdf_path("biped12").read_text()
     return Robot("biped12", text, model, ["l_foot", "r_foot"], q, ["l_foot", "r_foot"])
 
 

@@ -10,14 +10,14 @@ import numpy as np
 
 import gzmp
 import gzmp.experiments
-import gzmp.models
+import gzmp.robots
 
 assert "site-packages" in gzmp.__file__, f"not the installed wheel: {gzmp.__file__}"
 assert pathlib.Path(gzmp.__file__).with_name("_gzmp.pyi").is_file(), "stubs missing"
 assert pathlib.Path(gzmp.__file__).with_name("py.typed").is_file(), "py.typed missing"
-urdf = gzmp.models.biped12_path()
+urdf = gzmp.robots.urdf_path("biped12")
 assert urdf.is_file() and "site-packages" in str(urdf), urdf
-model = gzmp.models.biped12()
+model = gzmp.robots.biped12().model
 assert abs(model.mass - 16.424) < 1e-12, model.mass
 plan = gzmp.FootstepPlan(n_steps=3)
 gen = gzmp.Generator("general", dt=0.005, com_height=0.27, mass=model.mass)

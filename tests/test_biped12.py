@@ -258,22 +258,22 @@ def test_mujoco_and_pinocchio_read_the_same_robot() -> None:
         np.testing.assert_allclose(full, np.triu(upper) + np.triu(upper, 1).T, atol=1e-12)
 
 
-# -------------------------------------------------------------------------------- gzmp.models
+# ------------------------------------------------------------------------------- gzmp.robots
 
 
-def test_models_package() -> None:
-    models = pytest.importorskip("gzmp.models")
-    path = models.biped12_path()
+def test_the_packaged_robot() -> None:
+    import gzmp
+
+    path = gzmp.robots.urdf_path("biped12")
     assert path.name == "biped12.urdf"
     assert path.is_file()  # shipped in the wheel (pyproject's maturin include)
     assert ET.parse(path).getroot().get("name") == "biped12"
-    import gzmp
-
-    if not hasattr(gzmp, "Model"):
-        pytest.skip("gzmp.Model is not built yet")
-    floating, fixed = models.biped12(), models.biped12(floating_base=False)
+    assert not hasattr(gzmp, "models")  # gave way to gzmp.robots
+    robot = gzmp.robots.biped12()
+    floating = robot.model
+    fixed = gzmp.Model.from_urdf(path, floating_base=False)
     assert floating.mass == pytest.approx(TOTAL_MASS, abs=1e-12)
-    assert gzmp.robots.biped12().mass == pytest.approx(TOTAL_MASS, abs=1e-12)
+    assert robot.mass == pytest.approx(TOTAL_MASS, abs=1e-12)
     assert fixed.mass == pytest.approx(TOTAL_MASS - 7.224, abs=1e-12)  # pelvis welded to the world
     assert floating.joint_names == fixed.joint_names == BIPED12_JOINTS
     assert (floating.nq, floating.nv, fixed.nq, fixed.nv) == (19, 18, 12, 12)

@@ -13,7 +13,7 @@ from gil import ticks_during
 
 @pytest.fixture(scope="module")
 def model() -> gzmp.Model:
-    return gzmp.models.biped12()
+    return gzmp.robots.biped12().model
 
 
 def states(model: gzmp.Model, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -86,7 +86,7 @@ def test_not_converged_names_max_passes() -> None:
 
 
 def test_simulation_diverged_names_the_step_and_blocks_until_reset() -> None:
-    model = gzmp.models.biped12()
+    model = gzmp.robots.biped12().model
     q0 = walking.run("table_cart", n_steps=1)[0]["q"][0]
     sim = gzmp.Simulator(model, effort_limit="ignore")  # 1e9 N·m is beyond every limit
     sim.reset(q0)

@@ -52,13 +52,13 @@ def test_bad_collision_geometry_is_refused_at_load(collision: str, fragment: str
 
 
 def test_simulator_refuses_runaway_runs_and_periods() -> None:
-    sim = gzmp.Simulator(gzmp.models.biped12())
+    sim = gzmp.Simulator(gzmp.robots.biped12().model)
     with pytest.raises(gzmp.InvalidArgumentError, match="at most"):
         sim.run(lambda t, q, v: np.zeros(12), 1e9)
     with pytest.raises(gzmp.InvalidArgumentError, match="period"):
         sim.set_random_disturbance(period=1e-15)
     with pytest.raises(gzmp.InvalidArgumentError, match="twice"):
-        gzmp.Simulator(gzmp.models.biped12(), feet=["l_foot", "l_foot"])
+        gzmp.Simulator(gzmp.robots.biped12().model, feet=["l_foot", "l_foot"])
     with pytest.raises(gzmp.InvalidArgumentError, match=r"shape \(12,\)"):
         sim.run(lambda t, q, v: np.zeros((12, 1)), 0.01)
 
@@ -76,7 +76,7 @@ def test_generator_queue_survives_huge_counts() -> None:
 
 
 def test_model_results_that_overflow_are_refused() -> None:
-    m = gzmp.models.biped12()
+    m = gzmp.robots.biped12().model
     q = m.neutral()
     with pytest.raises(gzmp.InvalidArgumentError, match="non-finite"):
         m.rnea(q, np.full(m.nv, 1e200), np.zeros(m.nv))
@@ -108,7 +108,7 @@ def test_zero_dof_batches_and_huge_limits() -> None:
 
 
 def test_prediction_needs_vertical_gravity() -> None:
-    m = gzmp.Model.from_urdf(gzmp.models.biped12_path(), gravity=[0.0, 0.0, 0.0])
+    m = gzmp.Model.from_urdf(gzmp.robots.urdf_path("biped12"), gravity=[0.0, 0.0, 0.0])
     robot = gzmp.Robot(m, left_foot="l_sole", right_foot="r_sole", sole_size=(0.14, 0.08))
     plan = gzmp.FootstepPlan()
     feet = plan.swing_trajectories(0.005)

@@ -17,7 +17,7 @@ M = 16.424  # [kg] the paper's biped (biped12), the general generator's mass
 
 @pytest.fixture(scope="module")
 def model() -> gzmp.Model:
-    return gzmp.models.biped12()
+    return gzmp.robots.biped12().model
 
 
 def layouts(x: np.ndarray) -> dict[str, object]:

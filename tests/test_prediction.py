@@ -103,7 +103,7 @@ def test_an_unreachable_plan_is_refused_naming_the_sample(robot: gzmp.Robot, wal
     _, com, feet = walk
     high = com.copy()
     high[:, 2] = 0.31  # straight legs reach 0.315 m standing, not in mid-stride
-    with pytest.raises(gzmp.InvalidArgumentError, match=r"not reachable at sample \d+"):
+    with pytest.raises(gzmp.InvalidArgumentError, match=r"not reachable at t = [\d.]+ s \(sample \d+"):
         gzmp.predict_momentum(
             robot, high, feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw, DT
         )
@@ -120,6 +120,6 @@ def test_bad_arguments(robot: gzmp.Robot, model: gzmp.Model, walk: tuple) -> Non
         gzmp.Robot(model, left_foot="nose", right_foot="r_sole", sole_size=(0.14, 0.08))
     with pytest.raises(gzmp.InvalidArgumentError, match="dt"):
         gzmp.predict_momentum(robot, com, *args, -1.0)
-    fixed = gzmp.models.biped12(floating_base=False)
+    fixed = gzmp.Model.from_urdf(gzmp.robots.urdf_path("biped12"), floating_base=False)
     with pytest.raises(gzmp.InvalidArgumentError, match="floating"):
         gzmp.Robot(fixed, left_foot="l_sole", right_foot="r_sole", sole_size=(0.14, 0.08))

@@ -97,7 +97,7 @@ def finite(*values: object) -> bool:
     return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in values)
 
 
-BIPED = gzmp.models.biped12()
+BIPED = gzmp.robots.biped12().model
 VALID_Q = st.integers(0, 10**6).map(BIPED.random_configuration)  # unit quaternion, in limits
 VALID_V = hnp.arrays(np.float64, (BIPED.nv,), elements=st.floats(-10.0, 10.0))
 

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp.models import biped12_path
+from gzmp.robots import urdf_path
 
 DT = 1e-3
 G = 9.81
@@ -41,13 +41,13 @@ ANKLE_ROLL = (5, 11)
 
 @pytest.fixture(scope="module")
 def model() -> gzmp.Model:
-    return gzmp.models.biped12()
+    return gzmp.robots.biped12().model
 
 
 @pytest.fixture(scope="module")
 def model0() -> gzmp.Model:
     """The biped without gravity (for the in-air torque checks)."""
-    return gzmp.Model.from_urdf(biped12_path(), gravity=[0.0, 0.0, 0.0])
+    return gzmp.Model.from_urdf(urdf_path("biped12"), gravity=[0.0, 0.0, 0.0])
 
 
 def standing_q(model: gzmp.Model) -> np.ndarray:
@@ -667,7 +667,7 @@ def test_bad_settings_raise(model, kwargs, needle):
 
 
 def test_fixed_base_model_is_refused():
-    fixed = gzmp.Model.from_urdf(biped12_path(), floating_base=False)
+    fixed = gzmp.Model.from_urdf(urdf_path("biped12"), floating_base=False)
     with pytest.raises((gzmp.InvalidArgumentError, gzmp.InvalidModelError), match="floating"):
         gzmp.Simulator(fixed)
 
@@ -679,7 +679,7 @@ def test_feet_are_only_what_is_given():
     blob = gzmp.Model.from_urdf_string(NO_FEET_URDF)
     sim = gzmp.Simulator(blob)
     assert sim.feet == [] and sim.contacts == {}
-    assert gzmp.Simulator(gzmp.models.biped12()).feet == []
+    assert gzmp.Simulator(gzmp.robots.biped12().model).feet == []
     sim = gzmp.Simulator(blob, feet=["paw"])
     assert sim.feet == ["paw"]
     with pytest.raises(gzmp.InvalidArgumentError, match="body"):

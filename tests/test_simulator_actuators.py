@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp.models import biped12_path
+from gzmp.robots import urdf_path
 
 DT = 1e-3
 FEET = ["l_foot", "r_foot"]
@@ -28,12 +28,12 @@ GRID_KD = (0.3, 1.0, 3.0, 10.0, 30.0)
 
 @pytest.fixture(scope="module")
 def model() -> gzmp.Model:
-    return gzmp.models.biped12()
+    return gzmp.robots.biped12().model
 
 
 @pytest.fixture(scope="module")
 def model0() -> gzmp.Model:
-    return gzmp.Model.from_urdf(biped12_path(), gravity=[0.0, 0.0, 0.0])
+    return gzmp.Model.from_urdf(urdf_path("biped12"), gravity=[0.0, 0.0, 0.0])
 
 
 def bent_knees(model: gzmp.Model) -> np.ndarray:

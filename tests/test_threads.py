@@ -55,7 +55,7 @@ def test_one_shared_generator_stepped_online_in_threads() -> None:
 
 
 def test_models_in_threads_equal_serial() -> None:
-    model = gzmp.models.biped12()
+    model = gzmp.robots.biped12().model
     qs = [np.array([model.random_configuration(s + 100 * k) for s in range(50)]) for k in range(8)]
     v = np.full((50, model.nv), 0.3)
 
@@ -114,7 +114,7 @@ def test_long_calls_release_the_gil() -> None:
 
 BATCH_SCRIPT = """
 import numpy as np, gzmp, sys
-m = gzmp.models.biped12()
+m = gzmp.robots.biped12().model
 q = np.array([m.random_configuration(s) for s in range(9000)])
 v = np.linspace(-1, 1, 9000 * m.nv).reshape(9000, m.nv)
 out = np.concatenate([m.rnea(q, v, v).ravel(), m.aba(q, v, v).ravel(), m.crba(q).ravel()])

@@ -28,7 +28,7 @@ import gzmp
 from conftest import count_input, count_refused
 from gzmp.errors import InvalidModelError
 
-BIPED = gzmp.models.biped12_path().read_text()
+BIPED = gzmp.robots.urdf_path("biped12").read_text()
 NUMBERS = [m.span() for m in re.finditer(r"-?\d+\.?\d*(?:e-?\d+)?", BIPED)]
 NAMES = [m.span(1) for m in re.finditer(r"<(\w+)", BIPED)]
 ATTRIBUTES = [m.span(1) for m in re.finditer(r"\s(\w+)=\"", BIPED)]

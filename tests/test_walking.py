@@ -10,7 +10,7 @@ import gzmp
 from gzmp import experiments, walking
 from gzmp._gzmp import controller_defaults, walk
 from gzmp.errors import InvalidArgumentError
-from gzmp.models import biped12
+
 
 STEPS = 3  # a few steps: 5 s of walking
 
@@ -56,7 +56,7 @@ def _eq8_zmp(log: dict) -> tuple[np.ndarray, np.ndarray]:
     """ZMP from the logged motion: the total ground reaction from ḣ = f + M g (centroidal
     momentum of the Model, by differences over each step), its CoP on z = 0. Row n uses the
     step n → n+1, whose contact forces gave the measured zmp[n]."""
-    model = biped12()
+    model = gzmp.robots.biped12().model
     q, v, dt = log["q"], log["v"], log["dt"]
     h = model.centroidal_momentum(q, v)
     com = model.center_of_mass(q)
@@ -98,7 +98,7 @@ def test_literal_general_is_reported_whatever_happens(walks):
 def test_log_has_the_documented_fields(walks):
     log, m = walks["table_cart"]
     n = len(log["t"])
-    model = biped12()
+    model = gzmp.robots.biped12().model
     shapes = {
         "q": (n, model.nq),
         "v": (n, model.nv),

@@ -15,7 +15,7 @@ equation is exact for the full multibody dynamics. The numerics run in Rust (``g
 
 from __future__ import annotations
 
-from gzmp import errors, models, robots
+from gzmp import errors, robots
 from gzmp._gzmp import (
     MAX_PREVIEW_STEPS,
     Gains,
@@ -95,7 +95,6 @@ __all__ = [
     "__version__",
     "controller_defaults",
     "errors",
-    "models",
     "paper_walk",
     "predict_momentum",
     "robots",

@@ -340,10 +340,15 @@ class Model:
         or a mapping name → value (angle [rad] or offset [m]) written over it. Locked bodies are
         merged into their parents; frames and collision shapes are kept; "root_joint" welds
         the base to the world."""
+    def read_srdf(self, path: str | os.PathLike[str]) -> dict[str, Any]:
+        """An SRDF for this model, read as Pinocchio's ``loadReferenceConfigurations`` and
+        ``loadRotorParameters`` do: ``configurations`` {name: q (nq,)}, ``armature`` {joint:
+        rotor inertia × gear ratio² [kg·m²]}, ``name`` and ``notes`` (what was read past)."""
     @property
     def warnings(self) -> list[str]:
-        """What the loader tolerated, one message each naming the link: questionable inertias,
-        collision meshes not loaded, repeated elements."""
+        """What the loader tolerated, one message each naming the link or joint: questionable
+        inertias, collision meshes not loaded or dropped, repeated elements, limits read as
+        none."""
     @property
     def name(self) -> str:
         """Robot name from the URDF."""
@@ -624,16 +629,23 @@ class Simulator:
 @final
 class Robot:
     """A robot ready to walk: a floating-base :class:`Model` plus its two soles (the link or
-    frame of each, z up and x forward when the foot is flat; a frame is added at each sole
-    centre when ``sole_offset`` is given, (3,) for both soles or (2, 3) [m]), their box
-    ``sole_size`` (length, width) [m], the ``base`` link (orientation task, pushes; default the
-    root), a nominal ``posture`` {joint: value [rad or m]} (unnamed joints at 0, clamped into
-    their limits), the ``locked_joints`` held at their posture value, the walking
-    ``com_height`` [m] (default: that of the nominal stance), and the joints' reflected rotor
-    inertia: ``armature`` on every joint, ``joint_armature`` {joint: value} [kg·m²]. Names
-    that do not exist, a foot under the base, a sole frame not pointing up, or the left foot
-    not to the left raise ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads
-    packaged descriptions."""
+    frame of each, z up and forward along ``sole_forward`` — the angle [rad] about z from x,
+    default 0 — when the foot is flat; a frame is added at each sole centre when
+    ``sole_offset`` is given, (3,) for both soles or (2, 3) [m]), their box ``sole_size``
+    (length, width) [m] (unset: the bottom face of the feet's collision geometry, and its
+    centre the offset), the ``base`` link (orientation task, pushes; default the root), a
+    ``reference`` configuration (nq,) of the model (an SRDF's, :meth:`Model.read_srdf`) whose
+    joint values are the posture's defaults (clamped into the limits, noted), a nominal
+    ``posture`` {joint: value [rad or m]} over it (joints named by neither at 0, clamped; when
+    neither names a leg joint, the legs are crouched to the walking COM height), the
+    ``locked_joints`` held at their posture value, the walking ``com_height`` [m] (default: the
+    posture's, at most 0.06 leg lengths below the straight legs'), and the joints' reflected
+    rotor inertia: ``armature`` on every joint, ``joint_armature`` {joint: value} [kg·m²]. The
+    root is turned so that the soles' mean frame is the walking frame (x forward, z up),
+    whatever the base link's axes. Names that do not exist, a foot under the base, sole frames
+    not pointing up or not the same way, or the left foot not to the left raise
+    ``InvalidArgumentError`` naming the key. ``gzmp.robots`` loads packaged descriptions and
+    finds SRDFs."""
 
     def __new__(
         cls,
@@ -641,7 +653,7 @@ class Robot:
         *,
         left_foot: str,
         right_foot: str,
-        sole_size: ArrayLike,
+        sole_size: ArrayLike | None = None,
         sole_offset: ArrayLike | None = None,
         base: str | None = None,
         posture: dict[str, float] | None = None,
@@ -650,6 +662,8 @@ class Robot:
         armature: float = 0.0,
         joint_armature: dict[str, float] | None = None,
         name: str | None = None,
+        reference: ArrayLike | None = None,
+        sole_forward: float = 0.0,
     ) -> Robot: ...
     @property
     def name(self) -> str:
@@ -674,7 +688,10 @@ class Robot:
         """The links of the bodies the feet move with."""
     @property
     def sole_size(self) -> tuple[float, float]:
-        """Sole box (length, width) [m]."""
+        """Sole box (length, width) [m] (given, or derived from the feet's geometry)."""
+    @property
+    def sole_offset(self) -> tuple[list[float], list[float]]:
+        """The sole centres in the named foot frames, (left, right), (3,) each [m]."""
     @property
     def base(self) -> str:
         """The base frame."""
@@ -683,7 +700,11 @@ class Robot:
         """The link of the base frame's body (pushes act on it)."""
     @property
     def posture(self) -> NDArray[np.float64]:
-        """Nominal configuration (nq,): the base at the origin, upright."""
+        """Nominal configuration (nq,): the root at the origin, turned into the walking frame
+        (the soles flat and along x)."""
+    @property
+    def posture_source(self) -> str:
+        """Where the posture came from: "given", "reference" or "crouch"."""
     @property
     def locked_joints(self) -> dict[str, float]:
         """Locked joints and their values."""
@@ -699,6 +720,22 @@ class Robot:
     @property
     def leg_length(self) -> float:
         """Height of the hip above the sole with straight legs [m]."""
+    @property
+    def straight_com_height(self) -> float:
+        """COM height above the soles with straight legs [m]."""
+    @property
+    def legs(self) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+        """The legs (left, right), hip first: (joint, role) with roles "hip yaw", "hip roll",
+        "hip pitch", "knee", "ankle pitch", "ankle roll" or "leg joint"."""
+    @property
+    def notes(self) -> list[str]:
+        """What was derived or tolerated building the robot (the crouch, clamped values)."""
+    def default_gait(
+        self, single_support: float = 0.85, double_support: float = 0.15
+    ) -> dict[str, float]:
+        """The default walk (stride, step_width, swing_height [m]) for steps of
+        ``single_support`` + ``double_support`` [s], checked on the key poses of a walk; raises
+        ``InvalidArgumentError`` naming the setting to change when none reaches."""
 
 def predict_momentum(
     robot: Robot,
@@ -717,7 +754,8 @@ def predict_momentum(
     warm-started), takes v by central differences, and returns q (N, nq), v (N, nv),
     h (N, 6), h_rate (N, 6), ham (N, 2), ham_rate (N, 2), zmp_offset (N, 2) = S Ḣ/(M g) [m],
     iterations (N,) and max_residual. A plan the robot cannot reach raises
-    ``InvalidArgumentError`` naming the sample and the joints at their limits."""
+    ``InvalidArgumentError`` naming the sample (time, step, the feet's phases), the binding
+    joint limit and a setting to try, worded as the walk's reach check."""
 
 def controller_defaults() -> dict[str, Any]:
     """The pattern controller's default settings: ``com``, ``ham``, ``swing``, ``base``,

@@ -108,7 +108,7 @@ def run_benchmarks(
             "≤ 100 µs (Rust)",
         )
     )
-    model = gzmp.models.biped12()
+    model = gzmp.robots.biped12().model
     q = model.random_configuration(seed=1)
     v = np.linspace(-1.0, 1.0, model.nv)
     a = np.linspace(1.0, -1.0, model.nv)

@@ -25,6 +25,7 @@ predicted)::
 
     [walk]                           # the closed loop (gzmp simulate)
     predicted = true                 # preview the legs' predicted momentum
+    # prediction_tolerance = 1e-4    # [m] and prediction_max_passes = 20: its iteration
     track_ham = true
     feedback = "off"                 # "off", "raw" (the paper) or "filtered"
     push = { force = 5.0, angle = 0.0, start = 2.5, end = 2.8 }
@@ -216,6 +217,8 @@ class WalkConfig:
     """``[walk]``: the closed loop generator → pattern controller → rapier simulator."""
 
     predicted: bool = True  # preview the legs' predicted momentum as the known ZMP offset
+    prediction_tolerance: float = 1e-4  # [m] the prediction settles: offset moves less
+    prediction_max_passes: int = 20  # predictions at most (gzmp.prediction)
     track_ham: bool = True  # HAM task on (needs the general model or the prediction)
     feedback: str = "off"  # measured-ZMP feedback: "off", "raw" (the paper) or "filtered"
     cutoff: float = 20.0  # [Hz] low-pass of the "filtered" feedback
@@ -257,6 +260,16 @@ class WalkConfig:
             f"must be one of {', '.join(map(repr, FEEDBACK_MODES))}, got {self.feedback!r}",
         )
         _require(self.cutoff > 0.0, "cutoff", f"must be positive, got {self.cutoff}")
+        _require(
+            self.prediction_tolerance > 0.0,
+            "prediction_tolerance",
+            f"must be positive [m], got {self.prediction_tolerance}",
+        )
+        _require(
+            self.prediction_max_passes >= 1,
+            "prediction_max_passes",
+            f"must be >= 1, got {self.prediction_max_passes}",
+        )
         _require(self.sim_dt > 0.0, "sim_dt", f"must be positive, got {self.sim_dt}")
         _require(
             self.sim_iterations >= 1, "sim_iterations", f"must be >= 1, got {self.sim_iterations}"

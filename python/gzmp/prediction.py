@@ -43,18 +43,27 @@ class PredictedPlan:
         return np.asarray(self.pattern.zmp_offset)
 
 
+DIVERGED_OFFSET = 1.0
+"""A change of the ZMP offset between passes larger than this [m] (beyond any sole) means the
+iteration diverges."""
+
+
 def plan_with_predicted_momentum(
     robot: Robot,
     generator: Generator,
     plan: FootstepPlan,
     *,
     tolerance: float = 1e-4,
-    max_passes: int = 10,
+    max_passes: int = 20,
 ) -> PredictedPlan:
-    """Iterates prediction and pattern until the offset moves by less than ``tolerance`` [m].
+    """Iterates prediction and pattern until the offset moves by less than ``tolerance`` [m]
+    (``[walk] prediction_tolerance``), at most ``max_passes`` predictions
+    (``[walk] prediction_max_passes``).
 
-    Raises ``NotConvergedError`` (from ``gzmp.errors``) when ``max_passes`` are not enough, and
-    ``InvalidArgumentError`` when the plan cannot be reached by the robot's legs.
+    Raises ``NotConvergedError`` (from ``gzmp.errors``) when ``max_passes`` are not enough or
+    the iteration diverges (the change grows pass after pass, or passes 1 m), and
+    ``InvalidArgumentError`` when the plan cannot be reached by the robot's legs (naming the
+    sample, the binding joint limit and a setting to try).
     """
     from gzmp.errors import NotConvergedError
 
@@ -84,15 +93,28 @@ def plan_with_predicted_momentum(
         )
         q_guess = prediction["q"]  # each sample starts from its last solution
         new_offset = prediction["zmp_offset"]
-        change = float(np.abs(new_offset - offset).max())
+        moved = np.abs(new_offset - offset).max(axis=1)
+        change = float(moved.max())
         offset = new_offset
         pattern = generator.run(zmp_ref, zmp_offset=offset)
         if passes > 1:
             changes.append(change)
             if change < tolerance:
                 return PredictedPlan(pattern, prediction, passes, changes)
+            growing = len(changes) >= 3 and changes[-1] > changes[-2] > changes[-3]
+            if change > DIVERGED_OFFSET or (growing and change > 100 * tolerance):
+                raise NotConvergedError(
+                    f"the momentum prediction diverges: the ZMP offset changed by "
+                    f"{', '.join(f'{c:.2e}' for c in changes)} m over passes 2-{passes} "
+                    f"(largest change at t = {float(np.argmax(moved)) * dt:.3f} s); the legs' "
+                    f"predicted momentum moves the pattern more than the pattern settles it: a "
+                    f"stance near straight knees (try a lower [generator] com_height) or a "
+                    f"gait too fast for the robot (try a longer [plan] single_support), or walk "
+                    f"without it ([walk] predicted = false)"
+                )
     last = f"last change of the ZMP offset {changes[-1]:.2e} m" if changes else "no change yet"
     raise NotConvergedError(
-        f"the momentum prediction did not settle within max_passes = {max_passes} passes "
-        f"({last}, tolerance = {tolerance:.1e} m); raise max_passes or tolerance"
+        f"the momentum prediction did not settle within {max_passes} passes ({last}, "
+        f"tolerance {tolerance:.1e} m); raise [walk] prediction_max_passes or "
+        f"prediction_tolerance"
     )

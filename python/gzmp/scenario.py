@@ -54,7 +54,14 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
     if config.walk.predicted:  # the pattern `simulate` walks: the legs' momentum previewed
         from gzmp.prediction import plan_with_predicted_momentum
 
-        planned = plan_with_predicted_momentum(config.built_robot(), gen, config.planned())
+        w = config.walk
+        planned = plan_with_predicted_momentum(
+            config.built_robot(),
+            gen,
+            config.planned(),
+            tolerance=w.prediction_tolerance,
+            max_passes=w.prediction_max_passes,
+        )
         traj = planned.pattern
         extra = {
             f"predicted_{k}": np.asarray(planned.prediction[k])

@@ -165,7 +165,9 @@ def run_experiment(
     prediction_info: dict[str, Any] = {}
     if w.predicted:
         t0 = time.perf_counter()
-        planned = plan_with_predicted_momentum(robot, gen, plan)
+        planned = plan_with_predicted_momentum(
+            robot, gen, plan, tolerance=w.prediction_tolerance, max_passes=w.prediction_max_passes
+        )
         prediction_info = {
             "passes": planned.passes,
             "offset_changes_m": planned.changes,

@@ -11,14 +11,26 @@ A description names what a walk needs beyond the URDF::
     right_foot = "right_sole_link"
     sole_offset = [0.0, 0.0, 0.0]         # sole centre in that frame [m] (optional)
     sole_size = [0.21, 0.13]              # length, width [m]
+    sole_forward = "x"                    # the soles' forward axis: "x", "-x", "y", "-y" (optional)
     base = "base_link"                    # floating-base link (optional: the URDF root)
-    posture = { arm_left_4_joint = -0.6 } # nominal joint values [rad] (optional, default 0)
+    srdf = "path/to/talos.srdf"           # reference configurations (optional: found, see below)
+    reference = "half_sitting"            # the SRDF's configuration used as the posture
+    posture = { arm_left_4_joint = -0.6 } # nominal joint values [rad] (optional, over the reference)
     locked_joints = []                    # joints held at their posture value (optional)
     com_height = 0.85                     # walking COM height [m] (optional: the posture's)
     armature = 0.1                        # rotor inertia of every joint [kg·m²] (optional, 0)
     joint_armature = { head_1_joint = 0.01 }  # per joint (optional)
     # how far one step may go (optional; unset keys are derived from the leg length)
     step_limits = { forward = 0.3, backward = 0.2, outward = 0.35, inward = 0.16, turn = 0.4 }
+
+Defaults follow from the robot (:class:`gzmp.Robot` derives them): the posture from the SRDF's
+``reference`` configuration (:func:`find_srdf` looks for the SRDF the way robot packages lay
+them out: ``../srdf/`` beside ``urdf/`` or ``robots/``, named after the URDF's stem, the robot's
+name or the stem's leading words — ``talos_reduced.urdf`` → ``talos.srdf``; ``srdf = ""``
+looks for none), the SRDF's rotor parameters as armature; with no posture at all the legs are
+crouched; the walking frame from the soles (``sole_forward`` for soles whose x axis does not
+point forward); the plan's stride, step width and swing height checked against the legs
+(:func:`plan_defaults`, ``Robot.default_gait``).
 
 A packaged robot's ``robot.toml`` holds this table and a ``[plan]`` table of defaults for its
 walks; keys given in a configuration override it (``urdf = "biped12"`` plus ``sole_size = …``).
@@ -57,10 +69,12 @@ if TYPE_CHECKING:
     from gzmp._gzmp import Model, Robot
 
 __all__ = [
+    "SOLE_FORWARD",
     "RobotConfig",
     "StepLimits",
     "biped12",
     "example_robot_data",
+    "find_srdf",
     "folder",
     "load",
     "names",
@@ -68,6 +82,7 @@ __all__ = [
     "packaged",
     "plan_defaults",
     "resolve_path",
+    "urdf_path",
 ]
 
 DESCRIPTION = "robot.toml"
@@ -82,6 +97,10 @@ def _require(ok: bool, key: str, message: str) -> None:
     if not ok:
         raise InvalidArgumentError(f"{key} {message}")
 
+
+SOLE_FORWARD = {"x": 0.0, "-x": math.pi, "y": math.pi / 2, "-y": -math.pi / 2}
+"""``[robot] sole_forward``: the soles' forward axis in their frames, as the angle about their z
+axis from x [rad]."""
 
 STEP_SHAPES = ("box", "ellipse")
 FORWARD_PER_LEG = 0.4
@@ -196,16 +215,20 @@ class StepLimits:
 @dataclass(frozen=True)
 class RobotConfig:
     """``[robot]``: the robot walked. Unset fields (None) come from the packaged description
-    when ``urdf`` names a packaged robot; ``left_foot``, ``right_foot`` and ``sole_size`` are
-    required otherwise."""
+    when ``urdf`` names a packaged robot; ``left_foot`` and ``right_foot`` are required
+    otherwise (``sole_size`` and ``sole_offset`` left unset are the bottom face of the feet's
+    collision geometry)."""
 
     urdf: str = PAPER_ROBOT  # URDF path, package://… URI, or a packaged robot's name
     package_dirs: tuple[str, ...] = ()  # where package:// paths resolve
     left_foot: str | None = None  # link or frame of the left sole
     right_foot: str | None = None
     sole_offset: tuple[float, ...] | None = None  # [m] (3,) for both soles, or (6,) left+right
-    sole_size: tuple[float, ...] | None = None  # [m] (length, width)
+    sole_size: tuple[float, ...] | None = None  # [m] (length, width); None: from the geometry
+    sole_forward: str = "x"  # the soles' forward axis in their frames: "x", "-x", "y", "-y"
     base: str | None = None  # floating-base link (None: the URDF root)
+    srdf: str | None = None  # SRDF file (None: found beside the URDF, find_srdf; "": none)
+    reference: str = "half_sitting"  # the SRDF's reference configuration used as the posture
     posture: Mapping[str, float] = field(default_factory=dict)  # [rad] nominal joint values
     locked_joints: tuple[str, ...] = ()  # joints held at their posture value
     com_height: float | None = None  # [m] walking COM height (None: the posture's)
@@ -228,6 +251,22 @@ class RobotConfig:
         )
         for key in ("package_dirs", "locked_joints"):
             object.__setattr__(self, key, tuple(str(x) for x in getattr(self, key)))
+        _require(
+            self.sole_forward in SOLE_FORWARD,
+            "sole_forward",
+            f"must be one of {', '.join(map(repr, SOLE_FORWARD))} (the soles' forward axis), "
+            f"got {self.sole_forward!r}",
+        )
+        _require(
+            self.srdf is None or isinstance(self.srdf, str),
+            "srdf",
+            f"must be a file name (or \"\" for none), got {self.srdf!r}",
+        )
+        _require(
+            isinstance(self.reference, str) and bool(self.reference),
+            "reference",
+            f"must name a reference configuration of the SRDF, got {self.reference!r}",
+        )
         if self.sole_size is not None:
             size = tuple(float(x) for x in self.sole_size)
             _require(
@@ -293,8 +332,11 @@ class RobotConfig:
         urdf = self.urdf
         if not urdf.startswith("package://"):
             urdf = str((here / urdf).resolve())
-        out = dataclasses.replace(self, urdf=urdf, package_dirs=dirs)
-        for key in ("left_foot", "right_foot", "sole_size"):
+        srdf = self.srdf
+        if srdf and not srdf.startswith("package://"):
+            srdf = str((here / srdf).resolve())
+        out = dataclasses.replace(self, urdf=urdf, package_dirs=dirs, srdf=srdf)
+        for key in ("left_foot", "right_foot"):
             _require(
                 getattr(out, key) is not None,
                 key,
@@ -306,8 +348,20 @@ class RobotConfig:
         """The URDF file (of a resolved description)."""
         name = self.packaged_name
         if name is not None:
-            return folder(name) / _packaged_tables(name)["robot"]["urdf"]
+            return urdf_path(name)
         return resolve_path(self.urdf, self.package_dirs)
+
+    def srdf_path(self, model: Model | None = None) -> pathlib.Path | None:
+        """The SRDF file (of a resolved description): ``srdf`` when given, else the one
+        :func:`find_srdf` finds beside the URDF (``model``: the loaded URDF, for its robot
+        name), else None."""
+        if self.srdf == "":
+            return None
+        if self.srdf is not None:
+            path = resolve_path(self.srdf, self.package_dirs)
+            _require(path.is_file(), "srdf", f"no such file {str(path)!r}")
+            return path
+        return find_srdf(self.urdf_path(), model.name if model is not None else None)
 
     def build(self, base_dir: str | os.PathLike[str] | None = None) -> Robot:
         """The :class:`gzmp.Robot` (cached per description)."""
@@ -322,6 +376,32 @@ class RobotConfig:
         return {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in out.items() if v is not None
         }
+
+
+def find_srdf(urdf: str | os.PathLike[str], robot_name: str | None = None) -> pathlib.Path | None:
+    """The SRDF of a URDF where robot packages keep it: in ``srdf/`` beside the URDF's folder
+    (``urdf/``, ``robots/``) or in the URDF's own folder, named after the URDF's stem, the
+    robot's name (``<robot name>``), or the stem's leading words (``talos_reduced`` →
+    ``talos``); None when there is none."""
+    path = pathlib.Path(urdf)
+    stem = path.stem
+    words = stem.split("_")
+    candidates = [stem, robot_name or ""] + ["_".join(words[:k]) for k in range(len(words) - 1, 0, -1)]
+    for place in (path.parent.parent / "srdf", path.parent):
+        for name in candidates:
+            srdf = place / f"{name}.srdf"
+            if name and srdf.is_file():
+                return srdf
+    return None
+
+
+def urdf_path(name: str = PAPER_ROBOT) -> pathlib.Path:
+    """The URDF file of packaged robot ``name`` (a real file on disk, also inside a wheel).
+
+    >>> urdf_path("biped12").name
+    'biped12.urdf'
+    """
+    return folder(name) / _packaged_tables(name)["robot"]["urdf"]
 
 
 def names() -> list[str]:
@@ -358,10 +438,32 @@ def packaged(name: str) -> tuple[RobotConfig, dict[str, Any]]:
 
 
 def plan_defaults(config: RobotConfig | None = None) -> dict[str, Any]:
-    """The ``[plan]`` defaults of a description's packaged robot (``{}`` for a robot of one's
-    own); of the paper's robot without a description."""
+    """The ``[plan]`` defaults of a description: its packaged robot's table; for a robot of
+    one's own, the stride, step width and swing height of ``Robot.default_gait`` (checked on
+    the key poses of a walk at the paper's timing; when no stride reaches, none, and the walk's
+    reach check says what to change); of the paper's robot without a description."""
     name = PAPER_ROBOT if config is None else config.packaged_name
-    return dict(packaged(name)[1]) if name is not None else {}
+    if name is not None:
+        return dict(packaged(name)[1])
+    assert config is not None
+    return dict(_gait(config.resolved()))
+
+
+def _gait(config: RobotConfig) -> dict[str, float]:
+    paper = packaged(PAPER_ROBOT)[1]
+    robot = config.build()
+    key = (id(robot), paper["single_support"], paper["double_support"])
+    cached = _GAITS.get(key)
+    if cached is None or cached[0] is not robot:
+        try:
+            gait = robot.default_gait(paper["single_support"], paper["double_support"])
+        except InvalidArgumentError:
+            gait = {}
+        _GAITS[key] = cached = (robot, gait)
+    return dict(cached[1])
+
+
+_GAITS: dict[tuple[int, float, float], tuple[Any, dict[str, float]]] = {}
 
 
 def example_robot_data() -> pathlib.Path | None:
@@ -404,7 +506,10 @@ def _load_model(urdf: str, dirs: tuple[str, ...]) -> Model:
 
 @functools.lru_cache(maxsize=16)
 def _build_cached(key: str) -> Robot:
+    import warnings
+
     from gzmp._gzmp import Robot
+    from gzmp.errors import ModelWarning
 
     data = json.loads(key)
     c = RobotConfig(**data["config"])
@@ -415,20 +520,54 @@ def _build_cached(key: str) -> Robot:
     offset: Any = None if c.sole_offset is None else list(c.sole_offset)
     if offset is not None and len(offset) == 6:
         offset = [offset[:3], offset[3:]]
-    return Robot(
+    reference, rotors, notes = _srdf(c, model)
+    joint_armature = {**(rotors if c.armature is None else {}), **c.joint_armature}
+    robot = Robot(
         model,
         left_foot=c.left_foot,
         right_foot=c.right_foot,
-        sole_size=list(c.sole_size or ()),
+        sole_size=None if c.sole_size is None else list(c.sole_size),
         sole_offset=offset,
+        sole_forward=SOLE_FORWARD[c.sole_forward],
         base=c.base,
+        reference=reference,
         posture=dict(c.posture),
         locked_joints=list(c.locked_joints),
         com_height=c.com_height,
         armature=c.armature or 0.0,
-        joint_armature=dict(c.joint_armature),
+        joint_armature=joint_armature,
         name=data["name"],
     )
+    notes += [n for n in robot.notes if "clamped" in n]
+    if notes:
+        warnings.warn(
+            f"robot {robot.name!r}: " + "; ".join(notes), ModelWarning, stacklevel=4
+        )
+    return robot
+
+
+def _srdf(c: RobotConfig, model: Model) -> tuple[Any, dict[str, float], list[str]]:
+    """The reference configuration and rotor armatures of the description's SRDF (none without
+    one), and what its reading tolerated."""
+    path = c.srdf_path(model)
+    if path is None:
+        return None, {}, []
+    srdf = _read_srdf(model, str(path))
+    configurations = srdf["configurations"]
+    notes = [f"{path.name}: {n}" for n in srdf["notes"]]
+    if c.reference not in configurations:
+        _require(
+            c.srdf is None,
+            "reference",
+            f"{c.reference!r} is not a reference configuration of {str(path)!r} (it has: "
+            f"{', '.join(map(repr, configurations)) or 'none'})",
+        )
+        return None, dict(srdf["armature"]), notes
+    return configurations[c.reference], dict(srdf["armature"]), notes
+
+
+def _read_srdf(model: Model, path: str) -> dict[str, Any]:
+    return model.read_srdf(path)
 
 
 def _build(config: RobotConfig) -> Robot:
