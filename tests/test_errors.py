@@ -79,7 +79,7 @@ def test_empty_queue_says_what_to_do() -> None:
 
 def test_not_converged_names_max_passes() -> None:
     gen = gzmp.Generator("general", com_height=0.27, mass=M)
-    with pytest.raises(errors.NotConvergedError, match="max_passes = 1"):
+    with pytest.raises(errors.NotConvergedError, match=r"within 1 passes.*prediction_max_passes"):
         plan_with_predicted_momentum(
             gzmp.robots.biped12(), gen, gzmp.FootstepPlan(n_steps=1), max_passes=1
         )

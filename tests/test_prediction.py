@@ -103,7 +103,9 @@ def test_an_unreachable_plan_is_refused_naming_the_sample(robot: gzmp.Robot, wal
     _, com, feet = walk
     high = com.copy()
     high[:, 2] = 0.31  # straight legs reach 0.315 m standing, not in mid-stride
-    with pytest.raises(gzmp.InvalidArgumentError, match=r"not reachable at t = [\d.]+ s \(sample \d+"):
+    with pytest.raises(
+        gzmp.InvalidArgumentError, match=r"not reachable at t = [\d.]+ s \(sample \d+"
+    ):
         gzmp.predict_momentum(
             robot, high, feet.left.position, feet.left.yaw, feet.right.position, feet.right.yaw, DT
         )

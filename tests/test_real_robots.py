@@ -18,6 +18,7 @@ import functools
 import importlib.metadata
 import math
 import pathlib
+import re
 import subprocess
 import sys
 import time
@@ -93,7 +94,7 @@ STATED_REFUSALS = ("has no <link>", "rotational inertia is indefinite")
 
 def rel(path: pathlib.Path) -> str:
     assert ROBOTS is not None
-    return path.relative_to(ROBOTS).as_posix()
+    return path.relative_to(ROBOTS).as_posix() if path.is_relative_to(ROBOTS) else path.name
 
 
 class RobotPair(Pair):
@@ -102,6 +103,11 @@ class RobotPair(Pair):
 
     def random_q_pin(self, rng: np.random.Generator) -> np.ndarray:
         pm = self.pm
+        swapped = pm.lowerPositionLimit > pm.upperPositionLimit  # PyBullet's "no limit"
+        if swapped.any():  # gzmp reads them as none; Pinocchio keeps them as written
+            lower, upper = pm.lowerPositionLimit.copy(), pm.upperPositionLimit.copy()
+            lower[swapped], upper[swapped] = -math.pi, math.pi
+            pm.lowerPositionLimit, pm.upperPositionLimit = lower, upper
         q = super().random_q_pin(np.random.default_rng(rng.integers(1 << 62)))
         for joint in pm.joints[1:]:
             if joint.nq == 1:
@@ -348,6 +354,57 @@ def test_the_simulator_finds_the_feet(path: pathlib.Path, feet: list[str]) -> No
     assert not [w for w in model.warnings if "collision mesh" in w]
     sim = gzmp.Simulator(model, feet=feet)
     assert sim.feet == feet
+
+
+TOLERATED = {  # what urdfdom reads past, made of Talos: the change and the warning it gives
+    "declaration after blank lines": (
+        lambda text: "\n\n   " + text.lstrip(),
+        r"the XML declaration <\?xml …\?> comes after 5 blank characters",
+    ),
+    "lower > upper (no limit)": (
+        lambda text: re.sub(
+            r'(<joint name="leg_left_4_joint".*?<limit[^>]*?)'
+            r'lower="([^"]*)"([^>]*?)upper="([^"]*)"',
+            r'\1lower="\4"\3upper="\2"', text, count=1, flags=re.S,
+        ),
+        r'joint "leg_left_4_joint": <limit lower="2\.\d+" upper="0">: lower > upper',
+    ),
+    "a mesh scale of four numbers": (
+        lambda text: re.sub(
+            r'(<link name="leg_left_6_link">.*?<collision>.*?<mesh filename="[^"]*") scale="[^"]*"',
+            r'\1 scale="1 1 1 1"', text, count=1, flags=re.S,
+        ),
+        r'link "leg_left_6_link": <mesh filename="[^"]*" scale="1 1 1 1">: 4 numbers, 3 expected; '
+        r"the collision mesh is dropped",
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(TOLERATED))
+def test_what_urdfdom_reads_past_loads_with_a_warning_and_pinocchios_dynamics(
+    case: str, tmp_path: pathlib.Path
+) -> None:
+    change, warning = TOLERATED[case]
+    text = change(TALOS.read_text())
+    assert text != TALOS.read_text()
+    path = tmp_path / "talos_reduced.urdf"
+    path.write_text(text)
+    out = compare(path)  # Pinocchio reads it too; the dynamics agree
+    assert out.status == "warned" and not out.failures, (out.reason, out.failures)
+    assert any(re.search(warning, w) for w in out.warnings), out.warnings
+    model, _ = load(path)
+    if case == "lower > upper (no limit)":
+        i = model.joint_names.index("leg_left_4_joint")
+        assert (model.lower_limits[i], model.upper_limits[i]) == (-np.inf, np.inf)
+    if case == "a mesh scale of four numbers":  # dropped, as Pinocchio's geometry drops it
+        geometry = pin.buildGeomFromUrdf(
+            pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer()), str(path),
+            pin.COLLISION, package_dirs=[str(SHARE)],
+        )  # fmt: skip
+        links = {g.name.rsplit("_", 1)[0] for g in geometry.geometryObjects}
+        assert "leg_left_6_link" not in links and "leg_right_6_link" in links
+        sim = gzmp.Simulator(model, feet=["leg_right_6_link"])
+        assert sim.feet == ["leg_right_6_link"]
 
 
 def test_a_talos_dropped_1cm_rests_on_its_soles_with_its_weight() -> None:

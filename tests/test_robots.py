@@ -1,6 +1,8 @@
 """The robot as data: descriptions round-trip through TOML, defaults follow the robot, mistakes
 are refused before simulating (naming the frame, sample or joint), the same walk from Python
-and from the CLI, and real humanoids (Talos, G1 from example-robot-data) walking full-body."""
+and from the CLI, and real humanoids (Talos, G1 from example-robot-data) walking full-body
+(``test_robot_defaults.py``: what is derived; ``test_humanoid_walks.py``: four humanoids from
+minimal tables)."""
 
 from __future__ import annotations
 
@@ -115,7 +117,14 @@ def test_humanoids_load_with_their_whole_body(name: str) -> None:
     joints = {"talos": 32, "g1": 29}[name]
     assert robot.model.nv == 6 + joints  # nothing locked: arms, torso (and head) free
     assert robot.step_width > 0.1 and robot.leg_length > 0.5
-    assert np.all(robot.model.armature > 0)
+    # the armature is the SRDF's rotor parameters (Talos: all but the grippers'); G1 has none
+    armature = dict(zip(robot.model.joint_names, robot.model.armature, strict=True))
+    if name == "talos":
+        assert {j for j, a in armature.items() if a == 0} == {
+            "gripper_left_joint", "gripper_right_joint"
+        }  # fmt: skip
+    else:
+        assert not any(armature.values())
 
 
 @needs_erd

@@ -4,7 +4,10 @@ another exception); very large documents load in bounded time or are refused by 
 
 The mutations start from the packaged biped12.urdf: byte-range deletions and duplications,
 numbers replaced by NaN, negative, huge or non-numeric text, tag and attribute names changed,
-truncation, and random bytes. The count of documents tried is printed at the end of the run.
+truncation, random bytes, and what urdfdom reads past (blank lines before the declaration,
+limits with lower > upper, a mesh scale of four numbers). The count of documents tried is
+printed at the end of the run. What urdfdom reads past loads with a ``ModelWarning`` naming
+the element (``test_what_urdfdom_reads_past_loads_with_a_warning``).
 
 Every refusal must be for one of the reasons the README states (``REFUSAL_REASONS``; the loading
 policy of issue 13: questionable inertias now load with a warning) — the count per reason is
@@ -44,8 +47,8 @@ REFUSAL_REASONS = {
     "a negative mass": r"mass must be ≥ 0",
     "a clearly indefinite inertia": r"rotational inertia is indefinite",
     "an unusable joint or shape": (
-        r"axis must be a non-zero|limits must satisfy|is not supported|sizes must be finite and"
-        r" positive|scale must be finite"
+        r"axis must be a non-zero|limits must be numbers|is not supported|sizes must be finite"
+        r" and positive|scale must be finite"
     ),
     "not one tree": (
         r"does not exist|two parent joints|root link|not connected|defined twice|has no <link>"
@@ -94,6 +97,7 @@ def mutated_urdf(draw: st.DrawFn) -> str:
                     "duplicate",
                     "truncate",
                     "bytes",
+                    "tolerated",
                 ]
             )
         )
@@ -131,6 +135,8 @@ def mutated_urdf(draw: st.DrawFn) -> str:
             text = text[:b] + text[a:b] + text[b:]
         elif kind == "truncate":
             text = text[: draw(st.integers(0, len(text)))]
+        elif kind == "tolerated":
+            text = draw(st.sampled_from(list(TOLERATED.values())))(text)
         else:
             a = draw(st.integers(0, len(text)))
             junk = draw(st.binary(max_size=8)).decode("latin-1")
@@ -157,6 +163,44 @@ def test_mutated_urdf_loads_or_is_refused_clearly(xml: str, floating: bool) -> N
     assert np.isfinite(model.mass) and model.mass > 0
     out = model.rnea(q, np.zeros(model.nv), np.zeros(model.nv))
     assert np.all(np.isfinite(out))
+
+
+def _swap_limits(text: str) -> str:
+    return re.sub(r'lower="([^"]*)" upper="([^"]*)"', r'lower="\2" upper="\1"', text, count=1)
+
+
+def _mesh_scale(text: str) -> str:
+    mesh = '<collision><geometry><mesh filename="foot.stl" scale="1 1 1 1"/></geometry></collision>'
+    return text.replace("</link>", mesh + "</link>", 1)
+
+
+# What urdfdom (under Pinocchio) reads past: each loads with a warning naming the element.
+TOLERATED = {
+    "declaration after blank lines": lambda text: "\n  \n" + text.lstrip(),
+    "lower > upper (no limit)": _swap_limits,
+    "a mesh scale of four numbers": _mesh_scale,
+}
+TOLERATED_WARNING = {
+    "declaration after blank lines": r"XML declaration <\?xml …\?> comes after \d+ blank",
+    "lower > upper (no limit)": r'joint "\w+": <limit lower="[^"]*" upper="[^"]*">: lower > '
+    r"upper, read as no position limit",
+    "a mesh scale of four numbers": r'link "\w+": <mesh filename="foot.stl" scale="1 1 1 1">: 4 '
+    r"numbers, 3 expected; the collision mesh is dropped",
+}
+
+
+@pytest.mark.parametrize("case", list(TOLERATED))
+def test_what_urdfdom_reads_past_loads_with_a_warning(case: str) -> None:
+    assert BIPED.lstrip().startswith("<?xml")
+    text = TOLERATED[case](BIPED)
+    with pytest.warns(gzmp.ModelWarning, match=TOLERATED_WARNING[case]):
+        model = gzmp.Model.from_urdf_string(text)
+    assert any(re.search(TOLERATED_WARNING[case], w) for w in model.warnings)
+    reference = gzmp.robots.biped12().model
+    assert model.nv == reference.nv and model.mass == pytest.approx(reference.mass)
+    if case == "lower > upper (no limit)":
+        assert model.lower_limits[0] == -np.inf and model.upper_limits[0] == np.inf
+        assert model.effort_limits[0] == reference.effort_limits[0]
 
 
 def chain_urdf(n: int) -> str:

@@ -11,7 +11,6 @@ from gzmp import experiments, walking
 from gzmp._gzmp import controller_defaults, walk
 from gzmp.errors import InvalidArgumentError
 
-
 STEPS = 3  # a few steps: 5 s of walking
 
 

@@ -15,7 +15,7 @@ A description names what a walk needs beyond the URDF::
     base = "base_link"                    # floating-base link (optional: the URDF root)
     srdf = "path/to/talos.srdf"           # reference configurations (optional: found, see below)
     reference = "half_sitting"            # the SRDF's configuration used as the posture
-    posture = { arm_left_4_joint = -0.6 } # nominal joint values [rad] (optional, over the reference)
+    posture = { arm_left_4_joint = -0.6 } # joint values [rad] (optional, over the reference)
     locked_joints = []                    # joints held at their posture value (optional)
     com_height = 0.85                     # walking COM height [m] (optional: the posture's)
     armature = 0.1                        # rotor inertia of every joint [kg·m²] (optional, 0)
@@ -260,7 +260,7 @@ class RobotConfig:
         _require(
             self.srdf is None or isinstance(self.srdf, str),
             "srdf",
-            f"must be a file name (or \"\" for none), got {self.srdf!r}",
+            f'must be a file name (or "" for none), got {self.srdf!r}',
         )
         _require(
             isinstance(self.reference, str) and bool(self.reference),
@@ -386,7 +386,9 @@ def find_srdf(urdf: str | os.PathLike[str], robot_name: str | None = None) -> pa
     path = pathlib.Path(urdf)
     stem = path.stem
     words = stem.split("_")
-    candidates = [stem, robot_name or ""] + ["_".join(words[:k]) for k in range(len(words) - 1, 0, -1)]
+    candidates = [stem, robot_name or ""] + [
+        "_".join(words[:k]) for k in range(len(words) - 1, 0, -1)
+    ]
     for place in (path.parent.parent / "srdf", path.parent):
         for name in candidates:
             srdf = place / f"{name}.srdf"
@@ -540,9 +542,7 @@ def _build_cached(key: str) -> Robot:
     )
     notes += [n for n in robot.notes if "clamped" in n]
     if notes:
-        warnings.warn(
-            f"robot {robot.name!r}: " + "; ".join(notes), ModelWarning, stacklevel=4
-        )
+        warnings.warn(f"robot {robot.name!r}: " + "; ".join(notes), ModelWarning, stacklevel=4)
     return robot
 
 

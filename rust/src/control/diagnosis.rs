@@ -349,10 +349,11 @@ struct Geometry {
     tc: f64,
 }
 
-/// The linear inverted pendulum's sway, as a fraction of the half step width, for steps of
-/// `step` [s] and time constant `tc` [s].
-fn sway(step: f64, tc: f64) -> f64 {
-    1.0 - 1.0 / (step / (2.0 * tc)).cosh()
+/// The COM's sway at mid-stance, as a fraction of the half step width, of the linear inverted
+/// pendulum walking with `single` + `double` support [s] and time constant `tc` [s]
+/// ([`crate::robot::gait::com_at`]).
+fn sway(single: f64, double: f64, tc: f64) -> f64 {
+    1.0 - crate::robot::gait::com_at(0.5, single, double, tc).1
 }
 
 impl Geometry {
@@ -416,7 +417,7 @@ impl Geometry {
             HintKey::ComHeight => p.com.z += (factor - 1.0) * context.com_height,
             HintKey::SingleSupport => {
                 let (ss, ds) = (context.single_support, context.double_support);
-                let ratio = sway(factor * ss + ds, self.tc) / sway(ss + ds, self.tc);
+                let ratio = sway(factor * ss, ds, self.tc) / sway(ss, ds, self.tc);
                 p.com = self.scaled(pose.com, self.middle, 1.0, ratio);
             }
         }
@@ -565,6 +566,18 @@ pub fn diagnose_plan(
     tolerance: f64,
     max_iterations: usize,
 ) -> Option<Unreachable> {
+    diagnose_with(robot, refused, checked, tolerance, max_iterations, None)
+}
+
+/// [`diagnose_plan`] with the hints limited to the keys `only` (all: `None`).
+pub fn diagnose_with(
+    robot: &Robot,
+    refused: Vec<RefusedSample>,
+    checked: &[CheckedSample],
+    tolerance: f64,
+    max_iterations: usize,
+    only: Option<&[HintKey]>,
+) -> Option<Unreachable> {
     let total = refused.len();
     let refused = spread(refused);
     let first = refused.first()?;
@@ -574,7 +587,10 @@ pub fn diagnose_plan(
         .as_ref()
         .and_then(|b| robot.leg_joint(b.body))
         .map(|(i, j)| (i, j.role));
-    let (keys, also) = remedies(robot, &failure, leg, &context);
+    let (mut keys, also) = remedies(robot, &failure, leg, &context);
+    if let Some(only) = only {
+        keys.retain(|k| only.contains(k));
+    }
     let geometries: Vec<Geometry> = refused
         .iter()
         .map(|r| Geometry::of(&r.pose, &r.context, robot.gravity()))
@@ -690,27 +706,23 @@ pub fn diagnose_plan(
     })
 }
 
-/// Diagnoses one refused sample ([`diagnose_plan`] of it alone).
+/// Diagnoses one refused sample ([`diagnose_with`] of it alone), vetting the hints (of the
+/// keys `only`) with the key poses of a straight walk.
 pub fn diagnose(
     robot: &Robot,
-    pose: &PlanPose,
-    q_start: &[f64],
-    failure: StanceFailure,
-    context: SampleContext,
+    refused: RefusedSample,
     tolerance: f64,
     max_iterations: usize,
+    only: Option<&[HintKey]>,
 ) -> Unreachable {
-    let refused = vec![RefusedSample {
-        pose: *pose,
-        start: q_start.to_vec(),
-        failure: failure.clone(),
-        context: context.clone(),
-    }];
-    diagnose_plan(robot, refused, &[], tolerance, max_iterations).unwrap_or(Unreachable {
-        context,
-        failure,
-        leg: None,
-        hint: None,
-        refused: (1, 0.0, 0.0),
-    })
+    let (failure, context) = (refused.failure.clone(), refused.context.clone());
+    diagnose_with(robot, vec![refused], &[], tolerance, max_iterations, only).unwrap_or(
+        Unreachable {
+            context,
+            failure,
+            leg: None,
+            hint: None,
+            refused: (1, 0.0, 0.0),
+        },
+    )
 }

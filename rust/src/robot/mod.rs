@@ -746,9 +746,116 @@ mod tests {
             robot.step_width
         );
         assert!(robot.nominal_com_height > 0.3 && robot.nominal_com_height < 0.5);
-        assert_eq!(robot.com_height, robot.nominal_com_height);
+        assert!((robot.com_height - robot.nominal_com_height).abs() < 1e-8);
         assert!(robot.leg_length > 0.3 && robot.leg_length < 0.45);
         assert!((robot.mass() - model.mass()).abs() < 1e-12);
+        // No posture: the legs crouched 0.06 leg lengths below straight, knees bent.
+        assert_eq!(robot.posture_source, PostureSource::Crouch);
+        let drop = robot.straight_com_height - robot.nominal_com_height;
+        assert!(
+            (drop - CROUCH_PER_LEG * robot.leg_length).abs() < 1e-8,
+            "{drop}"
+        );
+        let knee = robot
+            .model
+            .bodies
+            .iter()
+            .find(|b| b.joint_name == "l_knee")
+            .unwrap();
+        assert!(
+            robot.posture[knee.idx_q] > 0.3,
+            "{}",
+            robot.posture[knee.idx_q]
+        );
+        assert!(robot.notes.iter().any(|n| n.contains("crouched")));
+    }
+
+    #[test]
+    fn the_legs_and_their_joints_roles_follow_from_the_axes() {
+        let robot = Robot::new(&biped(), &description()).unwrap();
+        let roles: Vec<(String, JointRole)> = robot.legs[0]
+            .joints
+            .iter()
+            .map(|j| (j.name.clone(), j.role))
+            .collect();
+        let expected = [
+            ("l_hip_yaw", JointRole::HipYaw),
+            ("l_hip_roll", JointRole::HipRoll),
+            ("l_hip_pitch", JointRole::HipPitch),
+            ("l_knee", JointRole::Knee),
+            ("l_ankle_pitch", JointRole::AnklePitch),
+            ("l_ankle_roll", JointRole::AnkleRoll),
+        ];
+        assert_eq!(
+            roles,
+            expected.map(|(n, r)| (n.to_string(), r)).to_vec(),
+            "{roles:?}"
+        );
+        assert!(robot.legs[1]
+            .joints
+            .iter()
+            .all(|j| j.name.starts_with("r_")));
+        let knee = robot.legs[0].joints[3].body;
+        assert_eq!(robot.leg_joint(knee).map(|(i, _)| i), Some(0));
+    }
+
+    #[test]
+    fn a_turned_root_is_undone_by_the_walking_frame() {
+        // The same robot with its root link's frame yawed by π (iCub's root_link has x
+        // backward): the soles decide forward, the walking geometry is the same.
+        let model = biped();
+        let reference = Robot::new(&model, &description()).unwrap();
+        let mut turned = model.clone();
+        let flip = crate::dynamics::kinematics::yaw_rotation(std::f64::consts::PI);
+        for b in turned.bodies.iter_mut().filter(|b| b.parent == Some(0)) {
+            b.placement = Se3 {
+                rot: flip,
+                trans: V3::zeros(),
+            }
+            .compose(&b.placement);
+        }
+        for f in turned.frames.iter_mut().filter(|f| f.body == Some(0)) {
+            f.placement = Se3 {
+                rot: flip,
+                trans: V3::zeros(),
+            }
+            .compose(&f.placement);
+        }
+        let robot = Robot::new(&turned, &description()).unwrap();
+        assert!((robot.step_width - reference.step_width).abs() < 1e-9);
+        assert!((robot.nominal_com_height - reference.nominal_com_height).abs() < 1e-6);
+        let rot = robot.root_rotation();
+        assert!((rot[(0, 0)] + 1.0).abs() < 1e-9, "turned by π: {rot}");
+        // Soles whose x points backward: crossed feet, and sole_forward = π undoes it.
+        let backward = RobotDescription {
+            sole_forward: std::f64::consts::PI,
+            ..description()
+        };
+        let e = Robot::new(&model, &backward).unwrap_err();
+        assert!(matches!(e, RobotError::FeetCrossed { .. }), "{e}");
+        assert!(e.to_string().contains("sole_forward"), "{e}");
+    }
+
+    #[test]
+    fn the_sole_box_is_the_bottom_face_of_the_foot_geometry() {
+        let model = biped();
+        let robot = Robot::new(
+            &model,
+            &RobotDescription {
+                sole_size: None,
+                ..description()
+            },
+        )
+        .unwrap();
+        // biped12's foot boxes: 0.14 × 0.08, the sole frame at the centre of their bottom
+        assert!(
+            (robot.soles[0].size[0] - 0.14).abs() < 1e-9,
+            "{:?}",
+            robot.soles[0].size
+        );
+        assert!((robot.soles[0].size[1] - 0.08).abs() < 1e-9);
+        assert_eq!(robot.soles[0].frame, model.frame_index("l_sole").unwrap());
+        assert!(robot.notes.iter().any(|n| n.contains("derived")));
     }
 
     #[test]
