@@ -3,8 +3,8 @@
 Run: ``python benches/compare_dynamics.py [--calls 2000] [--runs 7] [--batch 10000]
 [--out results/bench_dynamics.md]`` (needs ``pip install pin``).
 
-Model: the paper's biped, ``gzmp.robots.biped12().model`` (free-flyer, nq = 19, nv = 18) and the same
-URDF loaded by ``pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())``. Joint order may
+Model: the paper's biped, ``gzmp.robots.biped12().model`` (free-flyer, nq = 19, nv = 18) and
+the same URDF loaded by ``pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())``. Joint order may
 differ, so q/v are permuted by joint name (``idx_q``/``idx_v``) and results are compared in
 Pinocchio's order; every function must agree to max |Δ| ≤ 1e-9 before anything is timed.
 
@@ -70,7 +70,9 @@ class Pair:
 
     def __init__(self) -> None:
         self.gz = gzmp.robots.biped12().model
-        self.pm = pin.buildModelFromUrdf(str(gzmp.robots.urdf_path("biped12")), pin.JointModelFreeFlyer())
+        self.pm = pin.buildModelFromUrdf(
+            str(gzmp.robots.urdf_path("biped12")), pin.JointModelFreeFlyer()
+        )
         self.pd = self.pm.createData()
         pm, gz = self.pm, self.gz
         assert (pm.nq, pm.nv) == (gz.nq, gz.nv) == (19, 18), (pm.nq, pm.nv, gz.nq, gz.nv)

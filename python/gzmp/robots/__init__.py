@@ -442,8 +442,9 @@ def packaged(name: str) -> tuple[RobotConfig, dict[str, Any]]:
 def plan_defaults(config: RobotConfig | None = None) -> dict[str, Any]:
     """The ``[plan]`` defaults of a description: its packaged robot's table; for a robot of
     one's own, the stride, step width and swing height of ``Robot.default_gait`` (checked on
-    the key poses of a walk at the paper's timing; when no stride reaches, none, and the walk's
-    reach check says what to change); of the paper's robot without a description."""
+    the key poses of a walk at the paper's timing; when none reaches, a
+    :class:`~gzmp.errors.ConfigWarning` says which setting to give, and the walk's reach check
+    refuses the plan); of the paper's robot without a description."""
     name = PAPER_ROBOT if config is None else config.packaged_name
     if name is not None:
         return dict(packaged(name)[1])
@@ -459,7 +460,18 @@ def _gait(config: RobotConfig) -> dict[str, float]:
     if cached is None or cached[0] is not robot:
         try:
             gait = robot.default_gait(paper["single_support"], paper["double_support"])
-        except InvalidArgumentError:
+        except InvalidArgumentError as e:
+            import warnings
+
+            from gzmp.errors import ConfigWarning
+
+            warnings.warn(
+                f"[plan] no default walk of robot {robot.name!r} reaches: {e}; give the "
+                f"setting it names (the plan falls back to 0.25 leg-length strides, refused "
+                f"when walked)",
+                ConfigWarning,
+                stacklevel=4,
+            )
             gait = {}
         _GAITS[key] = cached = (robot, gait)
     return dict(cached[1])

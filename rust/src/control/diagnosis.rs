@@ -61,6 +61,9 @@ pub struct SampleContext {
     pub single_support: f64,
     /// Both-feet time between steps [s] (the shortest seen).
     pub double_support: f64,
+    /// The swing phase τ of a key pose of a straight walk ([`crate::robot::gait`]), when the
+    /// sample is one rather than a plan's.
+    pub key_pose: Option<f64>,
 }
 
 /// The paper's timing, for a plan whose own cannot be read off (no complete step).
@@ -165,6 +168,7 @@ impl SampleContext {
             com_height,
             single_support,
             double_support,
+            key_pose: None,
         }
     }
 
@@ -293,13 +297,25 @@ impl Unreachable {
                           length"
                 .to_string(),
         };
+        let place = match c.key_pose {
+            None => format!(
+                "the plan is not reachable at t = {:.3} s (sample {}, {})",
+                c.time,
+                c.sample,
+                c.describe()
+            ),
+            Some(tau) => format!(
+                "the default walk (stride {:.3} m, step width {:.3} m, swing height {:.3} m) is \
+                 not reachable at swing phase {tau:.2} of its steps ({})",
+                c.stride,
+                c.step_width,
+                c.swing_height.unwrap_or(0.0),
+                c.describe()
+            ),
+        };
         let mut out = format!(
-            "the plan is not reachable at t = {:.3} s (sample {}, {}): {cause}; the stance \
-             tasks (soles where the plan puts them, the COM at {:.3} m, the base upright) leave \
-             a residual of {:.1e} {} on {}",
-            c.time,
-            c.sample,
-            c.describe(),
+            "{place}: {cause}; the stance tasks (soles where the plan puts them, the COM at \
+             {:.3} m, the base upright) leave a residual of {:.1e} {} on {}",
             c.com_height,
             f.residual,
             f.task.unit(),

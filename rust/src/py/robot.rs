@@ -32,6 +32,9 @@ impl PyRobot {
     }
 }
 
+/// A leg's joints and their roles, hip first.
+type LegRoles = Vec<(String, &'static str)>;
+
 /// `sole_offset`: None, one (3,) offset for both soles, or (2, 3) for (left, right).
 fn sole_offsets(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<[V3; 2]>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
@@ -295,7 +298,7 @@ impl PyRobot {
     /// The legs, (left, right): each a list of (joint name, role), hip first; roles are
     /// "hip yaw", "hip roll", "hip pitch", "knee", "ankle pitch", "ankle roll", "leg joint".
     #[getter]
-    fn legs(&self) -> (Vec<(String, &'static str)>, Vec<(String, &'static str)>) {
+    fn legs(&self) -> (LegRoles, LegRoles) {
         let leg = |i: usize| {
             self.robot.legs[i]
                 .joints
@@ -323,9 +326,11 @@ impl PyRobot {
         single_support: f64,
         double_support: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        if !(single_support.is_finite() && single_support > 0.0)
-            || !(double_support.is_finite() && double_support >= 0.0)
-        {
+        let valid = single_support.is_finite()
+            && single_support > 0.0
+            && double_support.is_finite()
+            && double_support >= 0.0;
+        if !valid {
             return Err(invalid(
                 py,
                 format!(

@@ -85,6 +85,8 @@ pub struct KeyPoseFailure {
     pub failure: StanceFailure,
     /// The feet's phases in it.
     pub phases: [Phase; 2],
+    /// Its swing phase τ.
+    pub tau: f64,
 }
 
 /// The phases of the swing the key poses are taken at (τ from lift-off 0 to touchdown 1):
@@ -196,6 +198,7 @@ impl Robot {
                         start,
                         failure,
                         phases,
+                        tau,
                     });
                 }
             }
@@ -251,6 +254,7 @@ impl Robot {
                 com_height: s.com_height,
                 single_support,
                 double_support,
+                key_pose: Some(failed.tau),
             };
             let refused = RefusedSample {
                 pose: failed.pose,

@@ -89,7 +89,7 @@ pub fn from_collisions(model: &Model, body: usize, sole: &Se3) -> Option<([f64; 
     let (x0, x1) = range(|p| p.x);
     let (y0, y1) = range(|p| p.y);
     let size = [x1 - x0, y1 - y0];
-    if size.iter().any(|s| !(*s >= MIN_SOLE)) {
+    if size.iter().any(|s| s.is_nan() || *s < MIN_SOLE) {
         return None;
     }
     Some((size, V3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), lowest)))
