@@ -18,12 +18,12 @@ import numpy as np
 import pinocchio as pin
 
 import gzmp
-from gzmp import config, walking
+from gzmp import config
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 
 
-def newton_euler_zmp(cfg: config.Config, log: dict[str, Any]) -> np.ndarray:
+def newton_euler_zmp(cfg: config.Config, log: Any) -> np.ndarray:
     """The ZMP of the logged motion from Pinocchio's centroidal momentum (by differences)."""
     robot = cfg.built_robot()
     pm = pin.buildModelFromUrdf(str(cfg.robot.urdf_path()), pin.JointModelFreeFlyer())
@@ -52,7 +52,8 @@ def row(name: str) -> str:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", gzmp.ModelWarning)
         cfg = config.load(EXAMPLES / f"{name}.toml")
-        log, m = walking.run_experiment(cfg)
+        log = gzmp.run(cfg)
+        m = log.metrics
     robot, plan = cfg.built_robot(), cfg.plan
     ne = newton_euler_zmp(cfg, log)
     t, measured = log["t"][:-1], log["zmp"][:-1]

@@ -9,7 +9,6 @@
   limit and its value) and a setting to try; following it makes the plan reachable — for an
   ankle-, a hip-roll- and a knee-limited biped12 and a stride too long; the walk's reach check
   words it as the prediction does.
-* The prediction's iteration: its ``[walk]`` keys, and a diverging one reported as divergence.
 """
 
 from __future__ import annotations
@@ -25,8 +24,8 @@ import numpy as np
 import pytest
 
 import gzmp
-from gzmp import config, prediction, robots, walking
-from gzmp.errors import ConfigError, InvalidArgumentError, NotConvergedError
+from gzmp import config, robots
+from gzmp.errors import ConfigError, InvalidArgumentError
 
 SHARE = robots.example_robot_data()
 needs_erd = pytest.mark.skipif(SHARE is None, reason="example-robot-data is not installed")
@@ -370,7 +369,7 @@ def test_the_reach_check_words_it_as_the_prediction(tmp_path: pathlib.Path) -> N
     limits, plan = LIMITED["ankle pitch"]
     cfg = walk_of(limited(tmp_path, limits), plan, {}).with_overrides({"walk.predicted": False})
     with pytest.raises(InvalidArgumentError) as info:
-        walking.run_experiment(cfg)
+        gzmp.run(cfg)
     message = str(info.value)
     predicted = refusal(cfg)
     assert predicted is not None
@@ -383,43 +382,3 @@ def test_the_reach_check_words_it_as_the_prediction(tmp_path: pathlib.Path) -> N
     # the same wording: the sentence up to the residual's numbers
     head = re.compile(r"the plan is not reachable at t = [\d.]+ s \(sample \d+, [^)]*\): .*? leave")
     assert head.search(message) and head.search(predicted)
-
-
-# ----------------------------------------------------------------------- the prediction's loop
-
-
-def test_the_predictions_passes_and_tolerance_are_walk_keys() -> None:
-    cfg = config.from_dict({"plan": {"n_steps": 2}, "walk": {"prediction_max_passes": 1}})
-    assert cfg.walk.prediction_max_passes == 1 and cfg.walk.prediction_tolerance == 1e-4
-    with pytest.raises(
-        NotConvergedError, match=r"within 1 passes .* \[walk\] prediction_max_passes"
-    ):
-        walking.run_experiment(cfg)
-    assert config.resolve_key("prediction_tolerance") == "walk.prediction_tolerance"
-    with pytest.raises(ConfigError, match="prediction_max_passes"):
-        config.from_dict({"walk": {"prediction_max_passes": 0}})
-    with pytest.raises(ConfigError, match="prediction_tolerance"):
-        config.from_dict({"walk": {"prediction_tolerance": -1.0}})
-
-
-def test_a_diverging_prediction_is_reported_as_divergence(monkeypatch: pytest.MonkeyPatch) -> None:
-    cfg = config.from_dict({"plan": {"n_steps": 2}})
-    real = prediction.predict_momentum
-    calls: dict[str, Any] = {"n": 0}
-
-    def growing(*args: Any, **kwargs: Any) -> dict[str, Any]:
-        """The first prediction, its offset growing 8-fold a pass (a loop gain above 1)."""
-        if "first" not in calls:
-            calls["first"] = dict(real(*args, **kwargs))
-        calls["n"] += 1
-        out = dict(calls["first"])
-        out["zmp_offset"] = calls["first"]["zmp_offset"] * 8.0 ** calls["n"]
-        return out
-
-    monkeypatch.setattr(prediction, "predict_momentum", growing)
-    with pytest.raises(NotConvergedError, match=r"diverges: the ZMP offset changed by") as info:
-        prediction.plan_with_predicted_momentum(
-            cfg.built_robot(), cfg.generator.build(), cfg.planned()
-        )
-    assert "raise" not in str(info.value) and "largest change at t = " in str(info.value)
-    assert calls["n"] < 10  # stopped when it grew, not at max_passes

@@ -439,16 +439,21 @@ def packaged(name: str) -> tuple[RobotConfig, dict[str, Any]]:
     return RobotConfig(**robot), dict(tables.get("plan", {}))
 
 
-def plan_defaults(config: RobotConfig | None = None) -> dict[str, Any]:
+def plan_defaults(
+    config: RobotConfig | None = None, *, given: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """The ``[plan]`` defaults of a description: its packaged robot's table; for a robot of
     one's own, the stride, step width and swing height of ``Robot.default_gait`` (checked on
     the key poses of a walk at the paper's timing; when none reaches, a
     :class:`~gzmp.errors.ConfigWarning` says which setting to give, and the walk's reach check
-    refuses the plan); of the paper's robot without a description."""
+    refuses the plan) — unless ``given`` (the plan's own fields) sets all three; of the paper's
+    robot without a description."""
     name = PAPER_ROBOT if config is None else config.packaged_name
     if name is not None:
         return dict(packaged(name)[1])
     assert config is not None
+    if given is not None and {"stride", "step_width", "swing_height"} <= set(given):
+        return {}
     return dict(_gait(config.resolved()))
 
 
