@@ -42,8 +42,8 @@ fn g1() -> Option<Robot> {
     let d = RobotDescription {
         left_foot: "left_ankle_roll_link".into(),
         right_foot: "right_ankle_roll_link".into(),
-        sole_offset: [offset, offset],
-        sole_size: [0.17, 0.06],
+        sole_offset: Some([offset, offset]),
+        sole_size: Some([0.17, 0.06]),
         base: Some("pelvis".into()),
         posture,
         armature: 0.01,
