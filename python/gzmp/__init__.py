@@ -19,7 +19,7 @@ controller alone: ``gzmp.Controller(robot)``.
 
 from __future__ import annotations
 
-from gzmp import errors, models, robots
+from gzmp import errors, robots
 from gzmp._gzmp import (
     MAX_PREVIEW_STEPS,
     Controller,
@@ -120,7 +120,6 @@ __all__ = [
     "controller_defaults",
     "defaults",
     "errors",
-    "models",
     "paper_walk",
     "predict_momentum",
     "robots",

@@ -270,6 +270,7 @@ class WalkConfig:
             f"must be one of {', '.join(map(repr, FEEDBACK_MODES))}, got {self.feedback!r}",
         )
         _require(self.cutoff > 0.0, "cutoff", f"must be positive, got {self.cutoff}")
+
         _require(self.sim_dt > 0.0, "sim_dt", f"must be positive, got {self.sim_dt}")
         _require(
             self.sim_iterations >= 1, "sim_iterations", f"must be >= 1, got {self.sim_iterations}"
@@ -538,7 +539,7 @@ def from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Config:
         )
     values = _values(FootstepPlan, plan_data, source, "plan")
     try:
-        plan = FootstepPlan.for_robot(built, robots.plan_defaults(robot), **values)
+        plan = FootstepPlan.for_robot(built, robots.plan_defaults(robot, given=values), **values)
     except InvalidArgumentError as e:
         raise ConfigError(f"{source}: [plan] {e}") from None
     if backward:

@@ -14,6 +14,7 @@
 pub mod balance;
 pub mod constrained;
 pub mod controller;
+pub mod diagnosis;
 pub mod kkt;
 pub mod prediction;
 pub mod qp;
