@@ -31,13 +31,19 @@ from matplotlib.patches import Patch, Polygon
 from numpy.typing import NDArray
 
 __all__ = [
+    "mark_events",
+    "plot_contacts",
     "plot_footprints",
     "plot_general_pattern",
+    "plot_joints",
+    "plot_overview",
     "plot_predicted_momentum",
     "plot_sweep",
+    "plot_swing",
     "plot_table_cart_pattern",
     "plot_walk",
     "plot_walk_footprints",
+    "push_spans",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -92,6 +98,44 @@ def _save(fig: Figure, path: str | os.PathLike[str], dpi: int) -> pathlib.Path:
     fig.savefig(out, format="png", dpi=dpi)
     fig.clear()
     return out
+
+
+def push_spans(t: FloatArray, force: FloatArray, gap: float = 0.05) -> list[tuple[float, float]]:
+    """The stretches ``[(start, end)]`` [s] of a non-zero horizontal external force
+    ``force (N, 3)`` at times ``t (N,)``, those less than ``gap`` [s] apart merged (a random
+    disturbance resampled every few ms is one stretch)."""
+    on = np.linalg.norm(np.asarray(force)[:, :2], axis=1) > 0
+    if not on.any():
+        return []
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    spans = [[float(t[starts[0]]), float(t[ends[0]]) + dt]]
+    for a, b in zip(starts[1:], ends[1:], strict=True):
+        if t[a] - spans[-1][1] <= gap:
+            spans[-1][1] = float(t[b]) + dt
+        else:
+            spans.append([float(t[a]), float(t[b]) + dt])
+    return [(a, b) for a, b in spans]
+
+
+def mark_events(
+    ax: Axes,
+    spans: list[tuple[float, float]],
+    replans: list[float] = (),  # type: ignore[assignment]
+    fell_at: float | None = None,
+) -> None:
+    """Shades the pushes ``spans`` (gold), draws the replans (purple, dotted) and the fall (red)
+    on a time axis; labelled once for a legend."""
+    for i, (a, b) in enumerate(spans):
+        ax.axvspan(a, b, color="gold", alpha=0.18, linewidth=0, label="push" if i == 0 else None)
+    for i, at in enumerate(replans):
+        ax.axvline(
+            at, color="tab:purple", linestyle=":", linewidth=1.0,
+            label="replan" if i == 0 else None,
+        )  # fmt: skip
+    if fell_at is not None:
+        ax.axvline(fell_at, color="red", linewidth=1.2, label="fall")
 
 
 def _zmp_com_row(axes: NDArray[Any], d: dict[str, Any]) -> None:
@@ -337,7 +381,7 @@ def plot_walk(
     sl = slice(None, None, every)
     fig = Figure(figsize=(12.0, 10.5), layout="constrained")
     axes = fig.subplots(4, 2, sharex=True)
-    pushed = np.linalg.norm(np.asarray(log["external_force"])[sl, :2], axis=1) > 0
+    spans = push_spans(np.asarray(log["t"]), np.asarray(log["external_force"]))
     for j in range(2):
         ax = axes[0, j]
         ax.plot(t, log["zmp"][sl, j], color="tab:red", linewidth=0.8, label="ZMP (measured)")
@@ -357,23 +401,7 @@ def plot_walk(
         ax.plot(t, log["ham"][sl, j], color="tab:green", linewidth=1.0, label="HAM (measured)")
         ax.set_ylabel(f"H_{_AXES[j]} [kg m²/s]")
         for ax in axes[:, j]:
-            if pushed.any():
-                ax.fill_between(
-                    t,
-                    0,
-                    1,
-                    where=pushed,
-                    transform=ax.get_xaxis_transform(),
-                    color="gold",
-                    alpha=0.25,
-                    linewidth=0,
-                    label="disturbance",
-                )
-            for i, replan in enumerate(log.get("replans", ())):
-                ax.axvline(
-                    replan["time"], color="tab:purple", linestyle=":", linewidth=1.0,
-                    label="replan" if i == 0 else None,
-                )  # fmt: skip
+            mark_events(ax, spans, [r["time"] for r in log.get("replans", ())])
     _finish(fig, axes, title)
     return _save(fig, path, dpi)
 
@@ -471,3 +499,7 @@ def plot_sweep(
     fell_text = ", ".join(f"{f:.0%}" for f in fell)
     fig.suptitle(title or f"sweep over {key}: {n} runs per value; fell: {fell_text}")
     return _save(fig, path, dpi)
+
+
+# the figures of one walk's contacts, joints, swings and its overview (gzmp.walk_figures)
+from gzmp.walk_figures import plot_contacts, plot_joints, plot_overview, plot_swing  # noqa: E402

@@ -187,7 +187,7 @@ class Viewer:
         self._t0, self._t1 = float(t[0]), float(t[-1])
         q = np.ascontiguousarray(rec["q"], dtype=np.float64)
         base0 = q[0, :3]
-        self._scale = scale = float(max(robot.com_height, 0.1))  # [m] the robot's size
+        self._scale = float(max(robot.com_height, 0.1))  # [m] the robot's size
         self._weight = float(robot.mass * robot.gravity)
         server.scene.set_up_direction("+z")
         self._status = server.gui.add_markdown("Loading the robot …")
@@ -444,7 +444,7 @@ class Viewer:
         for k, e in enumerate(self._events):
             dot = scene.add_icosphere(
                 f"/events/{k}", radius=0.03 * self._scale, color=colours[e.kind],
-                position=tuple(e.where + [0, 0, 0.005]),
+                position=(float(e.where[0]), float(e.where[1]), 0.005),
             )  # fmt: skip
             label = scene.add_label(
                 f"/events/{k}/label", e.text, position=(0.0, 0.0, 0.06 * self._scale)
@@ -506,7 +506,8 @@ class Viewer:
         fell = f"fell at {rec.fell_at:.2f} s" if rec.fell_at is not None else "no fall"
         lines = [
             f"**{rec.name}** — {robot.name}, {robot.mass:.1f} kg, {robot.model.nv - 6} joints",
-            f"{len(rec)} samples, {rec.t[-1] - rec.t[0] + rec.dt:.2f} s at {1e3 * rec.dt:g} ms; {fell}",
+            f"{len(rec)} samples, {rec.t[-1] - rec.t[0] + rec.dt:.2f} s at "
+            f"{1e3 * rec.dt:g} ms; {fell}",
         ]
         m = rec.metrics or {}
         if "zmp_error_rms_m" in m:

@@ -272,6 +272,28 @@ class WalkRecord:
         yaw = np.unwrap(np.arctan2(p[..., 1, 0], p[..., 0, 0]), axis=0)
         return np.concatenate([p[..., :3, 3], yaw[..., None]], axis=-1)
 
+    def joint_positions(self) -> FloatArray:
+        """``(N, n_joints)`` [rad or m] the joints' positions, in ``Model.joint_names`` order
+        (a continuous joint's angle from its cos/sin pair)."""
+        cached = self._cache.get("joint_positions")
+        if cached is None:
+            model = self.robot().model
+            q = np.ascontiguousarray(self.channels["q"], dtype=np.float64)
+            neutral = np.ascontiguousarray(np.broadcast_to(model.neutral(), q.shape))
+            d = np.asarray(model.difference(neutral, q))
+            cached = d[:, model.nv - len(model.joint_names) :]
+            self._cache["joint_positions"] = cached
+        return cached
+
+    def stance(self, threshold: float = 0.02) -> NDArray[np.bool_]:
+        """``(N, 2)`` whether each foot bears weight: its normal force above ``threshold`` of
+        the robot's weight (the planned ``contact`` when the log has no wrenches)."""
+        wrench = self.channels.get("foot_wrench")
+        if wrench is None:
+            return np.asarray(self.channels["contact"], dtype=bool)
+        robot = self.robot()
+        return np.asarray(wrench[:, :, 2] > threshold * robot.mass * robot.gravity)
+
     def foot_target(self) -> FloatArray:
         """``(N, 2, 4)`` the planned sole centres x, y, z [m] and yaw [rad] (left, right): the
         log's ``foot_target`` channel, else sampled from the plan (NaN where unknown)."""
