@@ -51,9 +51,9 @@ from gzmp.footsteps import FootstepPlan, paper_walk
 _SUBMODULES = (
     "analysis", "animation", "bench", "cli", "config", "experiments", "footsteps", "planning",
     "plotting", "prediction", "progress", "replanning", "scenario", "studies", "sweeps", "tuning",
-    "walking",
+    "viewer", "walk_figures", "walking",
 )  # fmt: skip
-_FUNCTIONS = {"sweep": "gzmp.studies", "tune": "gzmp.studies"}
+_FUNCTIONS = {"sweep": "gzmp.studies", "tune": "gzmp.studies", "view": "gzmp.viewer"}
 
 
 def __getattr__(name: str) -> object:

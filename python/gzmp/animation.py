@@ -24,11 +24,10 @@ from PIL import Image
 
 from gzmp.errors import InvalidArgumentError
 
-__all__ = ["Skeleton", "animate_walk", "plot_robot", "skeleton", "write_walk_animation"]
+__all__ = ["Skeleton", "animate_walk", "plot_robot", "project", "skeleton", "write_walk_animation"]
 
 FloatArray = NDArray[np.float64]
 
-_VIEWS = {"side": (0, 2), "front": (1, 2), "top": (0, 1)}  # (horizontal, vertical) axes
 _LEFT, _RIGHT = "tab:cyan", "tab:orange"
 
 
@@ -104,56 +103,88 @@ def _colour(side: int) -> str:
     return {1: _LEFT, -1: _RIGHT}.get(side, "dimgray")
 
 
+def project(
+    points: FloatArray, view: str, origin: Any = (0.0, 0.0, 0.0), yaw: float = 0.0
+) -> FloatArray:
+    """``(…, 2)`` the view's (horizontal, vertical) coordinates of world ``points (…, 3)``:
+    ``"side"`` (the plane of heading ``yaw`` [rad] and z), ``"front"`` (the lateral axis and z)
+    or ``"top"`` (x, y), relative to ``origin (3,)`` in the side and front views."""
+    p = np.asarray(points, dtype=np.float64)
+    if view == "top":
+        return p[..., :2]
+    rel = p - np.asarray(origin, dtype=np.float64)
+    c, s = np.cos(yaw), np.sin(yaw)
+    h = rel[..., 0] * c + rel[..., 1] * s if view == "side" else -rel[..., 0] * s + rel[..., 1] * c
+    return np.stack([h, p[..., 2]], axis=-1)
+
+
 class _RobotArtist:
     """The lines of one view of the stick figure, updated per frame."""
 
     def __init__(self, ax: Axes, skel: Skeleton, view: str) -> None:
         self.skel = skel
-        self.h, self.v = _VIEWS[view]
+        self.view = view
         self.links = [
-            ax.plot([], [], color=_colour(int(s)), linewidth=2.2, solid_capstyle="round")[0]
+            ax.plot([], [], color=_colour(int(s)), linewidth=2.4, solid_capstyle="round")[0]
             for s in skel.sides
         ]
-        self.joints = ax.plot([], [], "o", color="black", markersize=2.5)[0]
+        self.joints = ax.plot([], [], "o", color="black", markersize=2.8)[0]
         n_soles = skel.soles.shape[1]
         self.soles = [
-            ax.plot([], [], color=(_LEFT, _RIGHT)[k % 2], linewidth=1.6)[0] for k in range(n_soles)
+            ax.plot([], [], color=(_LEFT, _RIGHT)[k % 2], linewidth=1.8)[0] for k in range(n_soles)
         ]
 
-    def draw(self, b: int) -> None:
-        p = self.skel.points[b]
+    def draw(self, b: int, origin: Any = (0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
+        p = project(self.skel.points[b], self.view, origin, yaw)
         for line, (i, j) in zip(self.links, self.skel.segments, strict=True):
-            line.set_data([p[i, self.h], p[j, self.h]], [p[i, self.v], p[j, self.v]])
-        self.joints.set_data(p[:, self.h], p[:, self.v])
-        for line, c in zip(self.soles, self.skel.soles[b], strict=True):
+            line.set_data([p[i, 0], p[j, 0]], [p[i, 1], p[j, 1]])
+        self.joints.set_data(p[:, 0], p[:, 1])
+        soles = project(self.skel.soles[b], self.view, origin, yaw)
+        for line, c in zip(self.soles, soles, strict=True):
             closed = np.vstack([c, c[:1]])
-            line.set_data(closed[:, self.h], closed[:, self.v])
+            line.set_data(closed[:, 0], closed[:, 1])
 
     def artists(self) -> list[Any]:
         return [*self.links, self.joints, *self.soles]
 
 
-def _view_axes(fig: Figure, *, walk: bool) -> dict[str, Axes]:
-    """Side, front and top views: a wide side and top view for a walk, one row for a still."""
+def _view_axes(fig: Figure, *, walk: bool, font: float | None = None) -> dict[str, Axes]:
+    """Side, front and top views: a wide side and top view for a walk, one row for a still.
+    In a walk the side and front views are the robot's (its heading's plane and the lateral
+    one, centred on the base), the top view the world's."""
     if walk:
-        grid = fig.add_gridspec(2, 3, width_ratios=(1.0, 1.0, 0.55))
+        grid = fig.add_gridspec(2, 3, width_ratios=(1.0, 1.0, 0.8), height_ratios=(1.25, 1.0))
         slots = {"side": grid[0, :2], "front": grid[0, 2], "top": grid[1, :]}
+        labels = {
+            "side": ("forward from the base [m]", "z [m]"),
+            "front": ("left of the base [m]", "z [m]"),
+            "top": ("x [m]", "y [m]"),
+        }
+        titles = {
+            "side": "side view (the robot's sagittal plane)",
+            "front": "front view",
+            "top": "top view: feet, ZMP and COM",
+        }
     else:
         grid = fig.add_gridspec(1, 3)
         slots = {"side": grid[0, 0], "front": grid[0, 1], "top": grid[0, 2]}
+        labels = {
+            "side": ("x [m]", "z [m]"),
+            "front": ("y [m]", "z [m]"),
+            "top": ("x [m]", "y [m]"),
+        }
+        titles = {"side": "side view", "front": "front view", "top": "top view"}
     axes = {key: fig.add_subplot(slot) for key, slot in slots.items()}
-    labels = {"side": ("x [m]", "z [m]"), "front": ("y [m]", "z [m]"), "top": ("x [m]", "y [m]")}
-    titles = {
-        "side": "side view",
-        "front": "front view",
-        "top": "top view: feet, ZMP and COM" if walk else "top view",
-    }
+    size = {} if font is None else {"fontsize": font}
     for key, ax in axes.items():
-        ax.set_xlabel(labels[key][0])
-        ax.set_ylabel(labels[key][1])
-        ax.set_title(titles[key], fontsize="medium")
+        ax.set_xlabel(labels[key][0], **size)
+        ax.set_ylabel(labels[key][1], **size)
+        ax.set_title(titles[key], fontsize=font if font is not None else "medium")
+        if font is not None:
+            ax.tick_params(labelsize=font)
         ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.set_aspect("equal")
+        if not walk:  # a walk's views get equal aspects by _fill, once laid out
+            ax.set_aspect("equal")
     return axes
 
 
@@ -200,8 +231,8 @@ def plot_robot(
     for view, ax in axes.items():
         artist = _RobotArtist(ax, skel, view)
         artist.draw(0)
-        h, v = _VIEWS[view]
-        ax.plot(com[h], com[v], marker="o", color="tab:blue", markersize=7, label="COM")
+        h, v = project(com, view)
+        ax.plot(h, v, marker="o", color="tab:blue", markersize=7, label="COM")
     _apply_limits(axes, _limits(skel))
     axes["side"].legend(loc="upper right", fontsize="small")
     fig.suptitle(
@@ -214,6 +245,17 @@ def plot_robot(
     return _save(fig, path, dpi)
 
 
+GIF_FONT = 9.5
+"""[pt] the animation's smallest text: 13 px at its 100 dpi."""
+
+
+def _headings(q: FloatArray) -> FloatArray:
+    """``(B,)`` [rad] the base's heading (yaw of its x axis) at configurations ``q (B, nq)``
+    (Pinocchio's quaternion x, y, z, w at ``q[:, 3:7]``), unwrapped."""
+    x, y, z, w = (q[:, 3 + i] for i in range(4))
+    return np.unwrap(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
 def animate_walk(
     robot: Any,
     log: Any,
@@ -223,18 +265,21 @@ def animate_walk(
     title: str | None = None,
     fps: float = 20.0,
     speed: float = 1.0,
-    dpi: int = 70,
+    dpi: int = 100,
     progress: Callable[[int, int], Any] | None = None,
 ) -> pathlib.Path:
-    """Animates a closed-loop walk of ``robot`` (a :class:`gzmp.Robot`): side and front views,
-    and a top view with the planned footprints, the desired (dashed) and measured (red) ZMP
-    and the COM (blue) tracks drawn up to the current time; pushes and replans
-    (``log["replans"]``, for a second after each) are marked.
+    """Animates a closed-loop walk of ``robot`` (a :class:`gzmp.Robot`): the side view in the
+    robot's sagittal plane and the front view, both turning with its heading and centred on its
+    base, with the COM and the measured ZMP; a top view of the world with the planned
+    footprints, the desired (dashed) and measured (red) ZMP and the COM (blue) tracks drawn up
+    to the current time; pushes and replans (``log["replans"]``, for a second after each)
+    marked. 1040 × 620 px at the default ``dpi``, no text under 13 px.
 
     ``log``: a walk log (``t (N,)``, ``q (N, nq)``, ``zmp``, ``zmp_ref``, ``com``,
     ``external_force``) as :func:`gzmp.walking.run` returns. ``path``: a ``.gif``.
     ``speed``: simulated seconds per wall second. ``progress(done, total)`` is called per
-    frame. Frames are blitted over a static background drawn once (about 15 ms a frame).
+    frame. Frames are blitted over a static background drawn once, and mapped to one palette
+    made from the first frame.
     """
     out = pathlib.Path(path)
     if out.suffix.lower() != ".gif":
@@ -247,62 +292,62 @@ def animate_walk(
     dt = float(t[1] - t[0])
     every = max(1, round(speed / (fps * dt)))
     frames = np.arange(0, len(t), every)
-    skel = skeleton(robot, np.asarray(log["q"])[frames])
+    q = np.asarray(log["q"], dtype=np.float64)[frames]
+    skel = skeleton(robot, q)
+    base, yaw = q[:, :3], _headings(q)
     zmp, zmp_ref = np.asarray(log["zmp"]), np.asarray(log["zmp_ref"])
     com = np.asarray(log["com"])
     force = np.asarray(log["external_force"])
+    font = GIF_FONT
 
-    fig = Figure(figsize=(10.0, 6.2), layout="constrained")
-    axes = _view_axes(fig, walk=True)
-    _apply_limits(axes, _limits(skel, zmp_ref))
+    fig = Figure(figsize=(10.4, 6.2), layout="constrained")
+    axes = _view_axes(fig, walk=True, font=font)
+    _robot_limits(axes, skel, base, yaw, zmp_ref)
     if plan is not None:
         from gzmp.plotting import _draw_feet
 
         _draw_feet(axes["top"], plan)
-    robots = [_RobotArtist(axes[v], skel, v) for v in ("side", "front", "top")]
+    robots = {v: _RobotArtist(axes[v], skel, v) for v in ("side", "front", "top")}
     top = axes["top"]
     (ref_line,) = top.plot(
         [], [], color="black", linestyle="--", linewidth=1.0, label="ZMP reference"
     )
     (zmp_line,) = top.plot([], [], color="tab:red", linewidth=0.8, label="ZMP (measured)")
     (com_line,) = top.plot([], [], color="tab:blue", linewidth=1.2, label="COM")
-    top.legend(loc="upper left", fontsize="x-small", ncols=3)
+    top.legend(loc="upper left", fontsize=font, ncols=3)
     markers = {}
     for view in ("side", "front"):
-        h = _VIEWS[view][0]
         ax = axes[view]
+        ax.axhline(0.0, color="saddlebrown", linewidth=1.0)
         markers[view] = (
-            ax.plot([], [], "o", color="tab:blue", markersize=6)[0],  # COM
-            ax.plot([], [], "^", color="tab:red", markersize=6)[0],  # measured ZMP on the ground
-            h,
+            ax.plot([], [], "o", color="tab:blue", markersize=7)[0],  # COM
+            ax.plot([], [], "^", color="tab:red", markersize=7)[0],  # measured ZMP on the ground
         )
     push_text = axes["side"].text(
-        0.01,
-        0.95,
-        "",
-        transform=axes["side"].transAxes,
-        va="top",
-        color="darkgoldenrod",
-        fontsize="small",
-    )
+        0.01, 0.96, "", transform=axes["side"].transAxes, va="top", color="darkgoldenrod",
+        fontsize=font,
+    )  # fmt: skip
     replan_text = axes["top"].text(
         0.01, 0.03, "", transform=axes["top"].transAxes, va="bottom", color="tab:purple",
-        fontsize="x-small",
+        fontsize=font,
     )  # fmt: skip
     replans = [(float(r["time"]), str(r["reason"])) for r in log.get("replans", ())]
-    heading = fig.suptitle("")
+    heading = fig.suptitle("", fontsize=font + 2)
     name = title or "closed-loop walk"
 
     def draw(k: int) -> None:
         i = int(frames[k])
-        for robot in robots:
-            robot.draw(k)
+        for artist in robots.values():
+            artist.draw(k, base[k], yaw[k])
         ref_line.set_data(zmp_ref[: i + 1, 0], zmp_ref[: i + 1, 1])
         zmp_line.set_data(zmp[: i + 1, 0], zmp[: i + 1, 1])
         com_line.set_data(com[: i + 1, 0], com[: i + 1, 1])
-        for com_marker, zmp_marker, h in markers.values():
-            com_marker.set_data([com[i, h]], [com[i, 2]])
-            zmp_marker.set_data([zmp[i, h]], [0.0])
+        ground = np.array([zmp[i, 0], zmp[i, 1], 0.0])
+        for view, (com_marker, zmp_marker) in markers.items():
+            h, v = project(com[i], view, base[k], yaw[k])
+            com_marker.set_data([h], [v])
+            h, _ = project(ground, view, base[k], yaw[k])
+            zmp_marker.set_data([h], [0.0])
         f = force[i, :2]
         push_text.set_text(f"push {np.hypot(*f):.1f} N" if np.any(f != 0) else "")
         recent = [why for at, why in replans if at <= t[i] < at + 1.0]
@@ -310,11 +355,11 @@ def animate_walk(
         heading.set_text(f"{name}   t = {t[i]:5.2f} s")
 
     dynamic = [
-        *(a for r in robots for a in r.artists()),
+        *(a for r in robots.values() for a in r.artists()),
         ref_line,
         zmp_line,
         com_line,
-        *(m for c, z, _ in markers.values() for m in (c, z)),
+        *(m for pair in markers.values() for m in pair),
         push_text,
         replan_text,
         heading,
@@ -324,17 +369,23 @@ def animate_walk(
     canvas = FigureCanvasAgg(fig)
     fig.set_dpi(dpi)
     draw(0)  # texts at their full length, so the layout leaves room for them
-    canvas.draw()  # the static part (axes, ticks, footprints), laid out once
+    canvas.draw()  # laid out once
     fig.set_layout_engine("none")
+    for ax in axes.values():
+        _fill(ax)
+    canvas.draw()  # the static part (axes, ticks, footprints)
     background = canvas.copy_from_bbox(fig.bbox)
-    images = []
+    images: list[Image.Image] = []
+    palette: Image.Image | None = None
     for k in range(len(frames)):
         canvas.restore_region(background)
         draw(k)
         for artist in dynamic:
             fig.draw_artist(artist)
-        rgb = np.asarray(canvas.buffer_rgba())[..., :3]
-        images.append(Image.fromarray(rgb).quantize(colors=64, method=Image.Quantize.MEDIANCUT))
+        frame = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+        if palette is None:  # one palette for the whole walk: the colours do not change
+            palette = frame.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+        images.append(frame.quantize(palette=palette, dither=Image.Dither.NONE))
         if progress is not None:
             progress(k + 1, len(frames))
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -347,6 +398,46 @@ def animate_walk(
         optimize=False,
     )
     return out
+
+
+def _fill(ax: Axes) -> None:
+    """Grows one of the axes' ranges so that a metre is as long across as up and the data
+    fill the laid-out box (the vertical one upward only: the ground stays at the bottom)."""
+    fig = ax.get_figure()
+    assert fig is not None
+    box = ax.get_position()
+    width, height = box.width * fig.get_figwidth(), box.height * fig.get_figheight()
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    if (x1 - x0) / (y1 - y0) < width / height:
+        grow = (y1 - y0) * width / height - (x1 - x0)
+        ax.set_xlim(x0 - grow / 2, x1 + grow / 2)
+    else:
+        ax.set_ylim(y0, y0 + (x1 - x0) * height / width)
+    ax.set_aspect("equal", adjustable="box")
+
+
+def _robot_limits(
+    axes: dict[str, Axes], skel: Skeleton, base: FloatArray, yaw: FloatArray, zmp_ref: FloatArray
+) -> None:
+    """The side and front views' extent (the robot's, about its base, over the walk) and the
+    top view's (the world: the robot, the soles and the ZMP reference)."""
+    pad = 0.05
+    for view in ("side", "front"):
+        pts = np.concatenate(
+            [
+                project(skel.points[k], view, base[k], yaw[k])
+                for k in range(0, len(base), max(1, len(base) // 60))
+            ]
+        )
+        reach = max(float(np.abs(pts[:, 0]).max()), 0.1) + pad
+        axes[view].set_xlim(-reach, reach)
+        axes[view].set_ylim(-0.02, float(pts[:, 1].max()) + pad)
+    world = np.concatenate([skel.points.reshape(-1, 3)[:, :2], skel.soles.reshape(-1, 3)[:, :2]])
+    ok = np.all(np.isfinite(zmp_ref), axis=1)
+    world = np.concatenate([world, zmp_ref[ok]])
+    lo, hi = world.min(axis=0) - pad, world.max(axis=0) + pad
+    axes["top"].set_xlim(lo[0], hi[0])
+    axes["top"].set_ylim(min(lo[1], -0.15), max(hi[1], 0.15))
 
 
 def write_walk_animation(

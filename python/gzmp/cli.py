@@ -4,6 +4,7 @@
   defaults, or on another robot;
 * ``gzmp plan FILE.toml --out traj.npz`` — the pattern of a walk of your own;
 * ``gzmp simulate FILE.toml --out DIR`` — the same walk, closed loop on its robot;
+* ``gzmp view LOG.npz`` — its 3D replay in the browser;
 * ``gzmp bench`` — the headline latencies on this machine;
 * ``gzmp sweep FILE.toml --out DIR`` — many walks over configuration overrides (local or Ray);
 * ``gzmp tune FILE.toml --out DIR`` — weight tuning with Optuna, the Pareto front.
@@ -99,8 +100,11 @@ def _plan(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from gzmp import config, scenario
 
+    if args.view:
+        _require_viewer()
+    cfg = config.load(args.file)
     m = scenario.simulate(
-        config.load(args.file), args.out, progress=args.progress, animate=args.animate
+        cfg, args.out, progress=args.progress, animate=args.animate, figures=args.figures
     )
     fell = f"FELL at {m['fell_at_s']:.2f} s ({m['stop_reason']})" if m["fell"] else "no fall"
     print(
@@ -111,7 +115,58 @@ def _simulate(args: argparse.Namespace) -> int:
     for f in m["files"]:
         print(f"  wrote {f}")
     print(f"  wrote {args.out}/metrics.json")
-    return 0 if not m["fell"] else 3
+    status = 0 if not m["fell"] else 3
+    if args.view:
+        import pathlib
+
+        _serve(pathlib.Path(args.out) / f"{cfg.name}.npz", args.port)
+    return status
+
+
+def _require_viewer() -> None:
+    from gzmp import viewer
+
+    try:
+        viewer.require()
+    except ImportError as e:
+        raise SystemExit(f"gzmp: error: {e}") from None
+
+
+def _serve(log: Any, port: int, at: float | None = None) -> int:
+    """Serves the replay of ``log`` until Ctrl-C or SIGTERM: its URL first, flushed."""
+    from gzmp import viewer
+    from gzmp.viewer.app import Viewer
+
+    record = viewer.load(log)
+    replay = Viewer(record, host="127.0.0.1", port=port)
+    print(replay.url, flush=True)
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        replay.start()
+        if at is not None:
+            replay.seek(at)
+        print(
+            f"  replaying {record.name} ({len(record)} samples); Ctrl-C to stop",
+            file=sys.stderr,
+            flush=True,
+        )
+        replay.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        replay.stop()
+        signal.signal(signal.SIGTERM, previous)
+    print("  stopped", file=sys.stderr, flush=True)
+    return 0
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _view(args: argparse.Namespace) -> int:
+    _require_viewer()
+    return _serve(args.log, args.port, args.at)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -238,12 +293,29 @@ def _add_progress(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_animation(p: argparse.ArgumentParser) -> None:
+def _add_animation(p: argparse.ArgumentParser, *, default: bool = True) -> None:
+    p.add_argument(
+        "--animation",
+        dest="animate",
+        action="store_true",
+        default=default,
+        help="write the walking animation (GIF)" + ("" if default else " (default: no)"),
+    )
     p.add_argument(
         "--no-animation",
         dest="animate",
         action="store_false",
-        help="skip the walking animation (GIF)",
+        help="skip the walking animation (GIF)" + (" (the default)" if not default else ""),
+    )
+
+
+def _add_port(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--port",
+        type=int,
+        default=8080,
+        help="port of the replay on 127.0.0.1 (default 8080; 0: any free one; a busy one: the "
+        "next free); the URL is the first line printed",
     )
 
 
@@ -299,13 +371,42 @@ def build_parser() -> argparse.ArgumentParser:
         help="walk the TOML file's plan in closed loop on its robot",
         description="Read FILE.toml, run generator → pattern controller → rapier on its robot "
         "([walk] and [controller] settings), and write the 1 kHz log (.npz), metrics.json, "
-        "the walk's figures and an animation into a folder. Exit status 3 if the robot fell.",
+        "the walk's figures (and, with --animation, a GIF) into a folder. Exit status 3 if the "
+        "robot fell.",
     )
     sim.add_argument("file", metavar="FILE.toml", help="configuration file")
     sim.add_argument("--out", default="walk", help="output folder (default: walk)")
+    sim.add_argument(
+        "--figures",
+        default="default",
+        metavar="LIST",
+        help="the PNGs to draw: 'default' (walk, footprints, overview), 'all' (also contacts, "
+        "joints, swing), 'none', or names separated by commas",
+    )
+    sim.add_argument(
+        "--view",
+        action="store_true",
+        help="then serve the 3D replay in the browser (as `gzmp view`) until Ctrl-C",
+    )
+    _add_port(sim)
     _add_progress(sim)
-    _add_animation(sim)
+    _add_animation(sim, default=False)
     sim.set_defaults(func=_simulate)
+
+    view = sub.add_parser(
+        "view",
+        help="replay a walk log in 3D in the browser (robot meshes, timeline, forces)",
+        description="Serve an interactive 3D replay of LOG.npz (written by `gzmp simulate` or "
+        "`gzmp reproduce`) on http://127.0.0.1:PORT: the robot from the log's description with "
+        "its URDF meshes, a timeline (play, pause, speed, scrubbing), the desired and measured "
+        "ZMP and the COM on the ground, footprints planned and walked, each foot's contact "
+        "force at its CoP, pushes and replans. The URL is the first line printed; Ctrl-C "
+        "stops. Needs the viewer extra: pip install 'gzmp[viewer]'.",
+    )
+    view.add_argument("log", metavar="LOG.npz", help="a walk log")
+    _add_port(view)
+    view.add_argument("--at", type=float, default=None, metavar="T", help="start at T [s]")
+    view.set_defaults(func=_view)
 
     ben = sub.add_parser(
         "bench",

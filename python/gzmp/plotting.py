@@ -92,6 +92,13 @@ def _model_name(traj: Any, fallback: str) -> str:
     return _MODEL_NAMES.get(str(model), fallback) if model is not None else fallback
 
 
+def _walk(log: Any) -> Any:
+    """A walk as :class:`gzmp.viewer.WalkRecord` (every form :func:`gzmp.viewer.load` reads)."""
+    from gzmp.viewer.source import load
+
+    return load(log)
+
+
 def _save(fig: Figure, path: str | os.PathLike[str], dpi: int) -> pathlib.Path:
     out = pathlib.Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -372,11 +379,13 @@ def plot_walk(
     """Time series of a closed-loop walk (the paper's Figs. 5, 7, 9): desired vs measured
     ZMP, their difference, COM reference vs actual, HAM target vs actual, x and y.
 
-    ``log`` is the mapping ``gzmp.walking.run`` returns (``t (N,)``, ``zmp``, ``zmp_ref``,
-    ``com``, ``com_ref``, ``ham``, ``ham_ref``, ``external_force``); every ``every``-th sample
-    is drawn. The push / disturbance, when present, is shaded; replans (``log["replans"]``)
-    are dotted vertical lines.
+    ``log``: a walk in any form :func:`gzmp.viewer.load` reads (the mapping
+    ``gzmp.walking.run`` returns: ``t (N,)``, ``zmp``, ``zmp_ref``, ``com``, ``com_ref``,
+    ``ham``, ``ham_ref``, ``external_force``; a ``.npz`` path; a :class:`gzmp.Walk`); every
+    ``every``-th sample is drawn. The push / disturbance, when present, is shaded; replans are
+    dotted vertical lines, a fall a red one.
     """
+    log = _walk(log)
     t = np.asarray(log["t"])[::every]
     sl = slice(None, None, every)
     fig = Figure(figsize=(12.0, 10.5), layout="constrained")
@@ -401,7 +410,7 @@ def plot_walk(
         ax.plot(t, log["ham"][sl, j], color="tab:green", linewidth=1.0, label="HAM (measured)")
         ax.set_ylabel(f"H_{_AXES[j]} [kg m²/s]")
         for ax in axes[:, j]:
-            mark_events(ax, spans, [r["time"] for r in log.get("replans", ())])
+            mark_events(ax, spans, [r["time"] for r in log.replans], log.fell_at)
     _finish(fig, axes, title)
     return _save(fig, path, dpi)
 
@@ -415,7 +424,10 @@ def plot_walk_footprints(
     dpi: int = 120,
 ) -> pathlib.Path:
     """Top view of a closed-loop walk (the paper's Figs. 6, 8, 10): footprints, ZMP
-    reference, measured ZMP and COM paths; the COM where the walk replanned is marked."""
+    reference, measured ZMP and COM paths; the COM where the walk replanned is marked.
+    ``plan``: the plan walked (``footsteps()``, ``foot_length``, ``foot_width``); ``log``: a
+    walk in any form :func:`gzmp.viewer.load` reads."""
+    log = _walk(log)
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     ax = fig.subplots()
     handles: list[Any] = _draw_feet(ax, plan)
@@ -427,7 +439,7 @@ def plot_walk_footprints(
     handles.append(line)
     (line,) = ax.plot(*np.asarray(log["com"])[:, :2].T, **_COM)
     handles.append(line)
-    replans = log.get("replans", ())
+    replans = log.replans
     if replans:
         at = np.searchsorted(np.asarray(log["t"]), [r["time"] for r in replans])
         at = np.minimum(at, len(log["t"]) - 1)

@@ -7,14 +7,16 @@ from __future__ import annotations
 
 import json
 import pathlib
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from gzmp import plotting
 from gzmp.config import Config
+from gzmp.errors import InvalidArgumentError
 
-__all__ = ["plan", "simulate"]
+__all__ = ["DEFAULT_FIGURES", "FIGURES", "figure_names", "plan", "simulate", "write_figures"]
 
 _PATTERN_FIELDS = (
     "time",
@@ -97,32 +99,90 @@ def plan(config: Config, out: str | pathlib.Path, *, plot: bool = True) -> dict[
     return summary
 
 
+FIGURES = ("walk", "footprints", "overview", "contacts", "joints", "swing")
+"""The figures ``gzmp simulate`` can draw, as ``FILE_NAME.png``: ``walk`` (the paper's Figs. 5,
+7, 9), ``footprints`` (Figs. 6, 8, 10), ``overview``, ``contacts``, ``joints``, ``swing``."""
+
+DEFAULT_FIGURES = ("walk", "footprints", "overview")
+"""What ``gzmp simulate`` draws unless asked (``--figures all``, ``--figures none`` or a list)."""
+
+
+def figure_names(spec: str | Sequence[str] | None) -> tuple[str, ...]:
+    """The figures of ``spec``: None or ``"default"`` (:data:`DEFAULT_FIGURES`), ``"all"``,
+    ``"none"``, or names from :data:`FIGURES` (a sequence, or one string separated by commas)."""
+    if spec is None or spec == "default":
+        return DEFAULT_FIGURES
+    if spec == "all":
+        return FIGURES
+    if spec == "none":
+        return ()
+    names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise InvalidArgumentError(
+            f"unknown figure {unknown[0]!r}; known: {', '.join(FIGURES)} (or all, none, default)"
+        )
+    return tuple(dict.fromkeys(names))
+
+
+def write_figures(
+    log: Any, out: str | pathlib.Path, name: str, figures: Sequence[str] = DEFAULT_FIGURES
+) -> list[pathlib.Path]:
+    """Draws ``figures`` (names from :data:`FIGURES`) of the walk ``log`` (a log mapping, a
+    :class:`gzmp.Walk` or a ``.npz`` path) into folder ``out`` as ``FIGURE_NAME.png``."""
+    from gzmp.viewer import load
+
+    out = pathlib.Path(out)
+    record = load(log)
+    files = []
+    for figure in figure_names(list(figures)):
+        path = out / f"{figure}_{name}.png"
+        if figure == "walk":
+            files.append(plotting.plot_walk(record, path, f"Closed-loop walk: {name}"))
+        elif figure == "footprints":
+            files.append(
+                plotting.plot_walk_footprints(_Holds(record), record, path, f"Footprints: {name}")
+            )
+        else:
+            draw = getattr(plotting, f"plot_{figure}")
+            files.append(draw(record, path))
+    return files
+
+
+class _Holds:
+    """The footholds of a walk record as the footprint figure draws a plan's."""
+
+    def __init__(self, record: Any) -> None:
+        self._steps = record.footholds
+        self.foot_length, self.foot_width = record.sole_size
+
+    def footsteps(self) -> Any:
+        return self._steps
+
+
 def simulate(
     config: Config,
     out: str | pathlib.Path,
     *,
     progress: bool | None = False,
-    animate: bool = True,
+    animate: bool = False,
+    figures: str | Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Walks ``config`` in closed loop on its robot (:func:`gzmp.walking.run_experiment`); writes
-    into folder ``out``: ``NAME.npz`` (the 1 kHz log and ``config_json``), ``metrics.json``,
-    ``walk_NAME.png`` (as the paper's Figs. 5, 7, 9), ``footprints_NAME.png`` (Figs. 6, 8, 10)
+    into folder ``out``: ``NAME.npz`` (the 1 kHz log and ``config_json``), ``metrics.json``, the
+    ``figures`` (:func:`figure_names`; by default :data:`DEFAULT_FIGURES`: ``walk_NAME.png`` as
+    the paper's Figs. 5, 7, 9, ``footprints_NAME.png`` as Figs. 6, 8, 10, ``overview_NAME.png``)
     and, with ``animate``, ``walk_NAME.gif``. Returns the metrics plus ``files``."""
     from gzmp import animation, walking
 
+    names = figure_names(figures)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log, metrics = walking.run_experiment(config, progress=progress)
     name = config.name
     log_path = out / f"{name}.npz"
     walking.save_log({**log, "settings": {**log["settings"], "config": config.to_dict()}}, log_path)
-    files = [
-        log_path,
-        plotting.plot_walk(log, out / f"walk_{name}.png", f"Closed-loop walk: {name}"),
-        plotting.plot_walk_footprints(
-            log["plan"], log, out / f"footprints_{name}.png", f"Footprints: {name}"
-        ),
-    ]
+    files = [log_path, *write_figures({**log, "metrics": metrics}, out, name, names)]
     if animate:
         files.append(
             animation.write_walk_animation(
