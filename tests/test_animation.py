@@ -80,8 +80,29 @@ def test_animation_has_one_frame_per_period(
     n = len(short_walk["t"])
     expected = len(range(0, n, round(1.0 / (5.0 * 1e-3))))
     with Image.open(path) as gif:
-        assert gif.n_frames == expected and gif.size[0] > 300
+        assert gif.n_frames == expected and gif.size[0] >= 1000
     assert calls[-1] == (expected, expected)
+
+
+def test_side_and_front_views_turn_with_the_robot(robot: gzmp.Robot, model: gzmp.Model) -> None:
+    """The same posture, turned by 0.7 rad and moved: the same picture in the robot's side
+    and front views (they follow its heading), a rotated one in the top view."""
+    q = np.array(robot.posture, dtype=float)
+    turned = q.copy()
+    yaw = 0.7
+    turned[:3] += [1.5, -0.4, 0.0]
+    turned[3:7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
+    skel = animation.skeleton(robot, np.stack([q, turned]))
+    headings = animation._headings(np.stack([q, turned]))
+    np.testing.assert_allclose(headings, [0.0, yaw], atol=1e-12)
+    for view in ("side", "front"):
+        a = animation.project(skel.points[0], view, q[:3], headings[0])
+        b = animation.project(skel.points[1], view, turned[:3], headings[1])
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    top = animation.project(skel.points[1], "top") - turned[:2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    expected = (animation.project(skel.points[0], "top") - q[:2]) @ np.array([[c, s], [-s, c]])
+    np.testing.assert_allclose(top, expected, atol=1e-12)
 
 
 @pytest.mark.parametrize(

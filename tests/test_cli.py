@@ -140,7 +140,10 @@ def test_simulate_writes_log_metrics_figures_and_animation(tmp_path: pathlib.Pat
     cfg = tmp_path / "short.toml"
     cfg.write_text(SHORT_WALK)
     out = tmp_path / "sim"
-    proc = gzmp_cmd("simulate", str(cfg), "--out", str(out), "--no-progress")
+    proc = gzmp_cmd(
+        "simulate", str(cfg), "--out", str(out), "--no-progress", "--animation",
+        "--figures", "all",
+    )  # fmt: skip
     assert "no fall" in proc.stdout and proc.stderr == ""
     metrics = json.loads((out / "metrics.json").read_text())
     assert not metrics["fell"] and metrics["zmp_error_rms_m"] < 0.01
@@ -151,8 +154,22 @@ def test_simulate_writes_log_metrics_figures_and_animation(tmp_path: pathlib.Pat
         settings = json.loads(str(log["settings_json"]))
     assert settings["config"]["name"] == "short"
     assert (out / "walk_short.gif").read_bytes()[:6] == b"GIF89a"
-    for png in ("walk_short.png", "footprints_short.png"):
-        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+    for figure in gzmp.scenario.FIGURES:
+        assert (out / f"{figure}_short.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_simulate_by_default_writes_three_figures_and_no_animation(tmp_path: pathlib.Path) -> None:
+    cfg = tmp_path / "short.toml"
+    cfg.write_text(SHORT_WALK.replace("n_steps = 2", "n_steps = 1"))
+    out = tmp_path / "sim"
+    proc = gzmp_cmd("simulate", str(cfg), "--out", str(out), "--no-progress", "--no-animation")
+    written = sorted(p.name for p in out.iterdir())
+    assert written == [
+        "footprints_short.png", "metrics.json", "overview_short.png", "short.npz",
+        "walk_short.png",
+    ], proc.stdout  # fmt: skip
+    bad = gzmp_cmd("simulate", str(cfg), "--out", str(out), "--figures", "walk,feet", check=False)
+    assert bad.returncode == 2 and "unknown figure 'feet'" in bad.stderr
 
 
 def test_bench_prints_and_writes_the_numbers(tmp_path: pathlib.Path) -> None:

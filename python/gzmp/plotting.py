@@ -513,5 +513,14 @@ def plot_sweep(
     return _save(fig, path, dpi)
 
 
-# the figures of one walk's contacts, joints, swings and its overview (gzmp.walk_figures)
-from gzmp.walk_figures import plot_contacts, plot_joints, plot_overview, plot_swing  # noqa: E402
+_WALK_FIGURES = ("plot_contacts", "plot_joints", "plot_overview", "plot_swing")
+
+
+def __getattr__(name: str) -> Any:
+    """The figures of one walk's contacts, joints, swings and its overview live in
+    :mod:`gzmp.walk_figures` (loaded on first use)."""
+    if name in _WALK_FIGURES:
+        from gzmp import walk_figures
+
+        return getattr(walk_figures, name)
+    raise AttributeError(f"module 'gzmp.plotting' has no attribute {name!r}")

@@ -152,8 +152,8 @@ def limit_usage(values: FloatArray, lower: FloatArray, upper: FloatArray) -> Flo
     towards a limit: 0 in the middle, ±1 at the limits (beyond: > 1), NaN without limits."""
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    mid = np.where(finite, (lo + hi) / 2, 0.0)
-    half = np.where(finite, (hi - lo) / 2, 1.0)
+    lo, hi = np.where(finite, lo, -1.0), np.where(finite, hi, 1.0)
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
     out = (np.asarray(values, dtype=float) - mid) / half
     out[:, ~finite] = np.nan
     return out

@@ -414,7 +414,7 @@ def _from_mapping(m: Mapping[str, Any], source: str) -> WalkRecord:
         if key in _JSON_KEYS or key.startswith("footstep_") or key == "replan_time":
             continue
         if isinstance(value, np.ndarray) and value.ndim >= 1:
-            if value.shape[0] == n and key not in _PER_JOINT:
+            if key in CHANNELS or (value.shape[0] == n and key not in _PER_JOINT):
                 channels[key] = value
             else:
                 extras[key] = value

@@ -1,0 +1,309 @@
+"""The viewer's parts without a browser: one loader for every form of a walk log, the robot's
+looks from its URDF (STL, OBJ, COLLADA, primitives, collision fallback, colours), the
+placements it sends, and the server from Python (``gzmp.view``)."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import shutil
+import socket
+import subprocess
+import sys
+import types
+import urllib.request
+
+import numpy as np
+import pytest
+
+import gzmp
+from gzmp.errors import InvalidArgumentError
+from gzmp.viewer import meshes, source
+
+trimesh = pytest.importorskip("trimesh", reason="the viewer extra: pip install 'gzmp[viewer]'")
+
+
+@pytest.fixture(scope="module")
+def walk() -> tuple[dict, dict]:
+    cfg = gzmp.config.from_dict(
+        {"plan": {"n_steps": 2}, "walk": {"push": {"force": 6.0, "start": 1.6, "end": 1.8}}}
+    )
+    return gzmp.walking.run_experiment(cfg)
+
+
+@pytest.fixture(scope="module")
+def today_npz(walk: tuple[dict, dict], tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
+    path = tmp_path_factory.mktemp("logs") / "today.npz"
+    gzmp.walking.save_log(walk[0], path)
+    return path
+
+
+def _typed_npz(log: dict, path: pathlib.Path, urdf: pathlib.Path) -> None:
+    """The typed walk's layout (issue 22): channels + config_json, robot_json, robot_urdf,
+    plan_json, walk_json, and the planned foot_target channel."""
+    record = source.load(log)
+    steps = log["plan"].footsteps()
+    arrays = {k: v for k, v in record.channels.items()}
+    arrays["foot_target"] = record.foot_target()
+    robot = {**log["settings"]["robot"], "urdf": str(urdf)}
+    plan = {
+        "footholds": [
+            {"position": list(p), "yaw": float(y), "side": "left" if s > 0 else "right",
+             "time": float(t), "liftoff": None if np.isnan(lo) else float(lo)}
+            for p, y, s, t, lo in zip(
+                steps.position, steps.yaw, steps.side, steps.time, steps.liftoff, strict=True
+            )
+        ]
+    }  # fmt: skip
+    walk_json = {"dt": 0.001, "fell_at": None, "stop_reason": "end", "replans": [], "metrics": {}}
+    np.savez_compressed(
+        path,
+        **arrays,
+        config_json=np.asarray(json.dumps({**log["settings"], "source": "<dict>"})),
+        robot_json=np.asarray(json.dumps(robot)),
+        robot_urdf=np.asarray(urdf.read_text()),
+        plan_json=np.asarray(json.dumps(plan)),
+        walk_json=np.asarray(json.dumps(walk_json)),
+    )
+
+
+def test_every_form_of_a_walk_reads_the_same(
+    walk: tuple[dict, dict], today_npz: pathlib.Path, tmp_path: pathlib.Path
+) -> None:
+    log, _ = walk
+    urdf = tmp_path / "robot" / "biped12.urdf"
+    urdf.parent.mkdir()
+    shutil.copy(gzmp.robots.folder("biped12") / "biped12.urdf", urdf)
+    typed = tmp_path / "typed.npz"
+    _typed_npz(log, typed, urdf)
+    shutil.rmtree(urdf.parent)  # the log replays alone: the URDF text travels with it
+    settings = {k: v for k, v in log["settings"].items() if k != "controller"}
+    walk_like = types.SimpleNamespace(
+        **{k: log[k] for k in source.CHANNELS if k in log},
+        config=gzmp.config.from_dict(settings),
+        plan=log["plan"],
+        replans=[],
+        fell_at=None,
+    )
+    forms = {
+        "mapping": source.load(log),
+        "today's npz": source.load(today_npz),
+        "typed npz": source.load(typed),
+        "Walk-like": source.load(walk_like),
+    }
+    ref = forms["mapping"]
+    for name, rec in forms.items():
+        assert len(rec) == len(log["t"]), name
+        for key in ("q", "zmp", "com", "foot_wrench", "contact"):
+            np.testing.assert_array_equal(rec[key], log[key], err_msg=f"{name}: {key}")
+        assert rec.robot().model.nq == log["q"].shape[1], name
+        np.testing.assert_allclose(rec.footholds.position, ref.footholds.position, err_msg=name)
+        np.testing.assert_array_equal(rec.footholds.side, ref.footholds.side, err_msg=name)
+        # the planned soles: from the plan object, rebuilt from footholds + timing, or the channel
+        np.testing.assert_allclose(rec.foot_target(), ref.foot_target(), atol=1e-9, err_msg=name)
+        assert [p.start for p in rec.pushes()] == pytest.approx([1.6], abs=2e-3), name
+    assert forms["typed npz"].urdf_text is not None
+    assert pathlib.Path(forms["typed npz"].robot_config().urdf).exists()  # written from the text
+
+
+def test_the_measured_soles_follow_the_plan(walk: tuple[dict, dict]) -> None:
+    """A physical check of the two sides the figures compare: the soles placed by the walk's
+    forward kinematics are where the plan puts them, within millimetres, and the stance feet
+    rest flat at z = 0 (contact penetration aside)."""
+    rec = source.load(walk[0])
+    err = rec.sole_centres() - rec.foot_target()
+    assert np.abs(err[..., :3]).max() < 5e-3
+    assert np.abs(err[..., 3]).max() < np.radians(2.0)
+    stance = rec.stance()
+    assert np.abs(rec.sole_centres()[..., 2][stance]).max() < 3e-3
+    joints = rec.joint_positions()
+    np.testing.assert_allclose(joints, walk[0]["q"][:, 7:], atol=1e-12)  # one coordinate each
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        ({"q": np.zeros((3, 19))}, "needs 't'|no 't'"),
+        ({"t": np.arange(3.0), "q": np.zeros((4, 19))}, "4 samples, t has 3"),
+        ({"t": np.array([0.0, 0.0, 1.0]), "q": np.zeros((3, 19))}, "increasing"),
+        (42, "expected a walk"),
+    ],
+)
+def test_a_bad_log_is_refused_saying_what(bad: object, match: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=match):
+        source.load(bad)
+
+
+def test_a_file_that_is_no_log_is_refused(tmp_path: pathlib.Path) -> None:
+    with pytest.raises(InvalidArgumentError, match="no such walk log"):
+        source.load(tmp_path / "missing.npz")
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip")
+    with pytest.raises(InvalidArgumentError, match="not a walk log"):
+        source.load(junk)
+
+
+def test_a_log_of_another_robot_is_refused(walk: tuple[dict, dict]) -> None:
+    log = {**walk[0], "q": walk[0]["q"][:, :10]}
+    with pytest.raises(InvalidArgumentError, match="not of this robot"):
+        source.load(log).robot()
+
+
+def test_rpy_and_quaternions_match_scipy() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from gzmp.viewer.app import quaternions_wxyz
+
+    rng = np.random.default_rng(0)
+    rpy = rng.uniform(-np.pi, np.pi, (50, 3))
+    for a in rpy:
+        np.testing.assert_allclose(
+            meshes.rpy_matrix(a), Rotation.from_euler("xyz", a).as_matrix(), atol=1e-12
+        )
+    r = Rotation.from_euler("xyz", rpy)
+    q = quaternions_wxyz(r.as_matrix())
+    xyzw = r.as_quat()
+    expected = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+    sign = np.sign(np.sum(q * expected, axis=1))[:, None]  # q and -q are one rotation
+    np.testing.assert_allclose(q, sign * expected, atol=1e-12)
+
+
+def _urdf(tmp: pathlib.Path) -> str:
+    box = trimesh.creation.box(extents=(0.1, 0.2, 0.3))
+    box.export(tmp / "part.stl")
+    trimesh.creation.icosphere(subdivisions=1).export(tmp / "part.obj")
+    coloured = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    coloured.visual.face_colors = [200, 10, 10, 255]
+    coloured.export(tmp / "part.dae")
+    return f"""<robot name="r">
+  <material name="blue"><color rgba="0 0 1 1"/></material>
+  <link name="base">
+    <visual><origin xyz="0 0 0.1" rpy="0 0 1.5708"/>
+      <geometry><mesh filename="part.stl" scale="2 2 2"/></geometry>
+      <material name="blue"/></visual>
+    <visual><geometry><mesh filename="file://{tmp}/part.obj"/></geometry></visual>
+  </link>
+  <link name="a"><visual><geometry><box size="0.1 0.1 0.1"/></geometry>
+    <material name="m"><color rgba="0 1 0 0.5"/></material></visual></link>
+  <link name="b"><collision>
+    <geometry><cylinder radius="0.05" length="0.2"/></geometry></collision></link>
+  <link name="c"><visual><geometry><mesh filename="part.dae"/></geometry></visual>
+    <collision><geometry><sphere radius="1"/></geometry></collision></link>
+  <link name="d"><visual><geometry><mesh filename="gone.stl"/></geometry></visual></link>
+  <link name="e"/>
+</robot>"""
+
+
+def test_link_shapes_read_visuals_collisions_and_colours(tmp_path: pathlib.Path) -> None:
+    shapes = meshes.link_shapes(_urdf(tmp_path))
+    assert set(shapes) == {"base", "a", "b", "c", "d"}  # "e" has nothing to draw
+    base = shapes["base"]
+    assert [s.kind for s in base] == ["mesh", "mesh"] and base[0].scale == (2.0, 2.0, 2.0)
+    assert base[0].rgba == (0.0, 0.0, 1.0, 1.0)  # a named material of the robot
+    np.testing.assert_allclose(base[0].origin[:3, 3], [0, 0, 0.1])
+    assert shapes["a"][0].rgba == (0.0, 1.0, 0.0, 0.5)
+    assert shapes["b"][0].collision and shapes["b"][0].kind == "cylinder"  # no visual
+    assert not shapes["c"][0].collision  # visuals win over collisions
+    with pytest.raises(InvalidArgumentError, match="not valid XML"):
+        meshes.link_shapes("<robot>")
+    with pytest.raises(InvalidArgumentError, match="origin xyz"):
+        meshes.link_shapes(
+            '<robot><link name="x"><visual><origin xyz="0 nan"/>'
+            '<geometry><box size="1 1 1"/></geometry></visual></link></robot>'
+        )
+
+
+def test_link_scenes_place_scale_and_colour_their_meshes(tmp_path: pathlib.Path) -> None:
+    shapes = meshes.link_shapes(_urdf(tmp_path))
+    scene, problems = meshes.link_scene(shapes["base"], tmp_path, [])
+    assert problems == []
+    stl = next(g for n, g in scene.geometry.items() if n.startswith("0_"))
+    node = next(n for n in scene.graph.nodes_geometry if scene.graph[n][1].startswith("0_"))
+    placed = trimesh.transform_points(stl.vertices, scene.graph[node][0])
+    # scaled 2x, turned 90° about z (x ↔ y extents), raised 0.1 m
+    np.testing.assert_allclose(np.ptp(placed, axis=0), [0.4, 0.2, 0.6], atol=1e-3)
+    np.testing.assert_allclose(placed.mean(axis=0), [0, 0, 0.1], atol=1e-9)
+    np.testing.assert_array_equal(stl.visual.face_colors[0], [0, 0, 255, 255])  # URDF colour
+    dae, problems = meshes.link_scene(shapes["c"], tmp_path, [])
+    assert problems == []
+    colours = np.concatenate([_colours(g) for g in dae.geometry.values()])
+    assert np.all(np.abs(colours[:, :3].astype(int) - [200, 10, 10]).max(axis=1) <= 2)  # its own
+    glb, problems = meshes.link_glb(shapes["d"], tmp_path, [])
+    assert glb is None and "gone.stl" in problems[0]
+    glb, _ = meshes.link_glb(shapes["a"], tmp_path, [])
+    assert glb is not None and glb[:4] == b"glTF"
+
+
+def _colours(geometry: object) -> np.ndarray:
+    visual = geometry.visual  # type: ignore[attr-defined]
+    if visual.kind == "texture":
+        return np.atleast_2d(visual.material.to_color(np.zeros((1, 2))))
+    return np.asarray(visual.face_colors)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("urdf", "extension", "links"),
+    [
+        ("talos_data/robots/talos_reduced.urdf", ".stl", 40),
+        ("icub_description/robots/icub_reduced.urdf", ".dae", 25),
+        ("romeo_description/urdf/romeo.urdf", ".dae", 30),
+    ],
+)
+def test_real_robots_meshes_load(urdf: str, extension: str, links: int) -> None:
+    """Talos' STL and iCub's and Romeo's COLLADA visuals, from example-robot-data."""
+    pytest.importorskip("collada", reason="COLLADA needs pycollada (the viewer extra)")
+    share = gzmp.robots.example_robot_data()
+    if share is None:
+        pytest.skip("pip install example-robot-data")
+    path = share / "example-robot-data" / "robots" / urdf
+    shapes = meshes.link_shapes(path.read_text())
+    files = {s.filename.lower()[-4:] for v in shapes.values() for s in v if s.kind == "mesh"}
+    assert extension in files
+    drawn = 0
+    for link_shapes in shapes.values():
+        glb, problems = meshes.link_glb(link_shapes, path.parent, gzmp.robots.package_dirs())
+        assert problems == []
+        drawn += glb is not None
+    assert drawn >= links
+
+
+def test_view_from_python_serves_seeks_plays_and_stops(walk: tuple[dict, dict]) -> None:
+    pytest.importorskip("viser", reason="the viewer extra: pip install 'gzmp[viewer]'")
+    viewer = gzmp.view(walk[0], port=0, block=False, announce=False)
+    try:
+        assert viewer.wait_ready(60)
+        port = int(viewer.url.rsplit(":", 1)[1])
+        with urllib.request.urlopen(viewer.url, timeout=10) as r:
+            assert b"<html" in r.read(2000).lower()
+        assert viewer.time == 0.0
+        viewer.seek(1.2345)
+        assert viewer.time == pytest.approx(1.2345, abs=1e-3)
+        viewer.play(speed=4.0)
+        import time
+
+        time.sleep(0.6)
+        viewer.pause()
+        assert viewer.time > 1.5 and not viewer.playing
+        with pytest.raises(InvalidArgumentError, match="speed"):
+            viewer.play(speed=-1.0)
+    finally:
+        viewer.stop()
+    with socket.socket() as s:
+        assert s.connect_ex(("127.0.0.1", port)) != 0
+
+
+def test_view_without_viser_names_the_pip_command(
+    today_npz: pathlib.Path, tmp_path: pathlib.Path
+) -> None:
+    blocker = tmp_path / "viser.py"
+    blocker.write_text("raise ImportError('no viser here')\n")
+    env = {"PYTHONPATH": str(tmp_path)}
+    import os
+
+    r = subprocess.run(
+        [sys.executable, "-m", "gzmp", "view", str(today_npz)],
+        capture_output=True, text=True, timeout=60, env={**os.environ, **env},
+    )  # fmt: skip
+    assert r.returncode != 0
+    assert "pip install 'gzmp[viewer]'" in r.stderr
