@@ -513,14 +513,41 @@ def plot_sweep(
     return _save(fig, path, dpi)
 
 
-_WALK_FIGURES = ("plot_contacts", "plot_joints", "plot_overview", "plot_swing")
+# the figures of one walk beyond the paper's live in gzmp.walk_figures (it draws on the helpers
+# above); these load it on first use
 
 
-def __getattr__(name: str) -> Any:
-    """The figures of one walk's contacts, joints, swings and its overview live in
-    :mod:`gzmp.walk_figures` (loaded on first use)."""
-    if name in _WALK_FIGURES:
-        from gzmp import walk_figures
+def plot_overview(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """One figure of a walk (:func:`gzmp.walk_figures.plot_overview`)."""
+    from gzmp import walk_figures
 
-        return getattr(walk_figures, name)
-    raise AttributeError(f"module 'gzmp.plotting' has no attribute {name!r}")
+    return walk_figures.plot_overview(walk, path, title, dpi=dpi)
+
+
+def plot_contacts(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """Each foot's contact forces and CoP (:func:`gzmp.walk_figures.plot_contacts`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_contacts(walk, path, title, dpi=dpi)
+
+
+def plot_joints(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """Every joint against its limits (:func:`gzmp.walk_figures.plot_joints`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_joints(walk, path, title, dpi=dpi)
+
+
+def plot_swing(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """The swing feet's tracking (:func:`gzmp.walk_figures.plot_swing`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_swing(walk, path, title, dpi=dpi)

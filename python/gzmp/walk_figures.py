@@ -426,7 +426,10 @@ def _summary(rec: Any) -> str:
         lines.append(f"base tilt max {np.degrees(np.max(rec['tilt'])):.2f}°")
     pushes = push_spans(t, rec["external_force"]) if "external_force" in rec else []
     if pushes:
-        lines.append(f"pushed: {len(pushes)} stretch(es) from {pushes[0][0]:.2f} s")
+        lines.append(
+            f"external force: {len(pushes)} stretch{'es' if len(pushes) > 1 else ''}, "
+            f"{pushes[0][0]:.2f}–{pushes[-1][1]:.2f} s"
+        )
     if rec.replans:
         lines.append(f"replans: {len(rec.replans)} (first at {rec.replans[0]['time']:.2f} s)")
     lines.append(
@@ -447,8 +450,11 @@ def plot_overview(
     swing feet's tracking error and how close the joints came to their limits."""
     rec = _record(walk)
     t = rec.t
-    fig = Figure(figsize=(16.0, 11.0), layout="constrained")
-    grid = fig.add_gridspec(3, 3, height_ratios=(1.25, 1.0, 1.0))
+    fig = Figure(figsize=(16.0, 11.0))  # margins by hand: a constrained layout costs 40 %
+    grid = fig.add_gridspec(
+        3, 3, height_ratios=(1.25, 1.0, 1.0), left=0.05, right=0.985, bottom=0.055, top=0.93,
+        hspace=0.32, wspace=0.2,
+    )  # fmt: skip
     top = fig.add_subplot(grid[0, :2])
     handles: list[Any] = []
     if rec.footholds is not None:
