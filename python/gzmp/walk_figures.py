@@ -562,19 +562,22 @@ def plot_overview(
     ax = fig.add_subplot(grid[2, 2], sharex=axes[0])
     model = robot.model
     names = list(model.joint_names)
-    pos_use = np.abs(limit_usage(rec.joint_positions(), model.lower_limits, model.upper_limits))
+    angles = rec.joint_positions()
+    pos_use = np.abs(limit_usage(angles, model.lower_limits, model.upper_limits))
+    pos_use[:, np.ptp(angles, axis=0) <= 1e-3] = np.nan  # held still (e.g. a closed gripper)
     eff = np.asarray(model.effort_limits)
     eff_use = np.abs(limit_usage(np.asarray(rec["tau"]), -eff, eff))
     for use, colour, what in ((pos_use, "tab:blue", "position"), (eff_use, "tab:green", "torque")):
         if np.isfinite(use).any():
-            worst = np.nanmax(use, axis=1)
-            j = int(np.nanargmax(np.nanmax(use, axis=0)))
+            filled = np.nan_to_num(use, nan=-np.inf)
+            worst = filled.max(axis=1)
+            j = int(np.argmax(filled.max(axis=0)))
             ax.plot(
                 t, 100 * worst, color=colour, linewidth=1.0, label=f"{what} (worst: {names[j]})"
             )
     ax.axhline(100, color="tab:red", linestyle="--", linewidth=0.9, label="limit")
     ax.set_ylabel("[% of the way to a limit]")
-    ax.set_title("closest joint to its limit")
+    ax.set_title("closest joint to its limit (of those that moved)")
     axes.append(ax)
     for ax in axes:
         _events(ax, rec)
