@@ -36,6 +36,9 @@ SPEEDS = ("0.1×", "0.25×", "0.5×", "1×", "2×", "4×")
 """The playback speeds offered (simulated seconds per wall second)."""
 
 _FPS = 30.0
+_STILL = 1e-4
+"""A body that moved less than this since the frame last sent [m, and quaternion components:
+0.2 mrad] is not sent again."""
 _LEFT, _RIGHT = (23, 190, 207), (255, 127, 14)  # tab:cyan, tab:orange
 _REF, _ZMP, _COM = (20, 20, 20), (214, 39, 40), (31, 119, 180)
 _PUSH, _REPLAN, _FALL = (200, 150, 0), (148, 103, 189), (200, 0, 0)
@@ -55,6 +58,21 @@ def quaternions_wxyz(r: FloatArray) -> FloatArray:
     q[..., 2] = np.copysign(q[..., 2], r[..., 0, 2] - r[..., 2, 0])
     q[..., 3] = np.copysign(q[..., 3], r[..., 1, 0] - r[..., 0, 1])
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _inverse(m: FloatArray) -> FloatArray:
+    """``(…, 4, 4)`` inverses of rigid transforms."""
+    out = np.zeros_like(m)
+    rt = np.swapaxes(m[..., :3, :3], -1, -2)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = -(rt @ m[..., :3, 3, None])[..., 0]
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _node(name: str) -> str:
+    """A URDF name as one level of viser's scene tree ("/" separates levels)."""
+    return name.replace("/", "_") or "_"
 
 
 @dataclass(frozen=True)
@@ -86,6 +104,8 @@ class Viewer:
         self._stopped = threading.Event()
         self._ready = threading.Event()
         self._shown = -1
+        self._want: int | None = None
+        self._wake = threading.Condition()
         self._nodes: dict[str, list[Any]] = {"traces": [], "footprints": [], "events": []}
         self._playing = False
         self._speed = 1.0
@@ -122,10 +142,17 @@ class Viewer:
     def playing(self) -> bool:
         return self._playing
 
-    def seek(self, t: float) -> None:
-        """Shows instant ``t`` [s] (the nearest sample)."""
+    def seek(self, t: float, timeout: float = 10.0) -> None:
+        """Shows instant ``t`` [s] (the nearest sample); returns once it is sent."""
         self.wait_ready()
-        self._time_slider.value = float(min(max(t, self._t0), self._t1))
+        t = float(min(max(t, self._t0), self._t1))
+        self._time_slider.value = t
+        k = self.record.index(t)
+        self._request(k)
+        deadline = time.monotonic() + timeout
+        with self._wake:
+            while self._shown != k and time.monotonic() < deadline and not self._stopped.is_set():
+                self._wake.wait(0.05)
 
     def play(self, speed: float | None = None) -> None:
         """Plays from the instant shown, at ``speed`` (simulated per wall second)."""
@@ -145,8 +172,11 @@ class Viewer:
         if self._stopped.is_set():
             return
         self._stopped.set()
-        if self._player is not None:
-            self._player.join(timeout=2.0)
+        with self._wake:
+            self._wake.notify_all()
+        for thread in (self._player, getattr(self, "_renderer", None)):
+            if thread is not None:
+                thread.join(timeout=2.0)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's "Server stopped"
             self._server.stop()
 
@@ -175,6 +205,10 @@ class Viewer:
                 target=self._play_loop, name="gzmp-viewer-play", daemon=True
             )
             self._player.start()
+            self._renderer = threading.Thread(
+                target=self._render_loop, name="gzmp-viewer-render", daemon=True
+            )
+            self._renderer.start()
         except BaseException as e:  # surfaced by wait()/wait_ready()
             self._error = e
             self._ready.set()
@@ -237,16 +271,45 @@ class Viewer:
         )
 
     def _build_robot(self, rec: WalkRecord, model: Any, q: FloatArray) -> None:
+        """The robot as a tree of scene nodes, one per body, each placed relative to its
+        parent body (so a frame updates only the bodies whose joints moved, and the base), with
+        each link's meshes under its body (a link merged into its body by a fixed joint at its
+        fixed placement)."""
         shapes = meshes.link_shapes(rec.urdf_xml())
         try:
             urdf_dir = rec.urdf_path().parent
         except (InvalidArgumentError, OSError):
             urdf_dir = None
         dirs = rec.package_dirs()
-        known = set(model.frame_names) | set(model.body_names)
-        self._links: list[tuple[Any, NDArray[np.float32], NDArray[np.float32]]] = []
+        bodies, parents = list(model.body_names), list(model.body_parents)
+        body_of = dict(zip(model.frame_names, model.frame_bodies, strict=True))
+        body_of.update({b: i for i, b in enumerate(bodies)})
+        world = np.stack(
+            [np.asarray(model.frame_placement(q, b)).reshape(len(q), 4, 4) for b in bodies], axis=1
+        )  # (N, B, 4, 4)
+        relative = world.copy()
+        for i, p in enumerate(parents):
+            if p >= 0:
+                relative[:, i] = _inverse(world[:, p]) @ world[:, i]
+        self._body_pos = relative[..., :3, 3].astype(np.float32)  # (N, B, 3)
+        self._body_wxyz = quaternions_wxyz(relative[..., :3, :3]).astype(np.float32)  # (N, B, 4)
+        scene = self._server.scene
+        paths: list[str] = []
+        self._bodies = []
+        for i, name in enumerate(bodies):
+            path = (paths[parents[i]] if parents[i] >= 0 else "/robot") + f"/{_node(name)}"
+            paths.append(path)
+            self._bodies.append(
+                scene.add_frame(
+                    path, show_axes=False, position=tuple(self._body_pos[0, i]),
+                    wxyz=tuple(self._body_wxyz[0, i]),
+                )
+            )  # fmt: skip
+        self._sent_pos = self._body_pos[0].copy()
+        self._sent_wxyz = self._body_wxyz[0].copy()
         problems: list[str] = []
-        missing = [link for link in shapes if link not in known]
+        missing = [link for link in shapes if link not in body_of or body_of[link] < 0]
+        drawn = 0
         for link, link_shapes in shapes.items():
             if link in missing:
                 continue
@@ -254,13 +317,13 @@ class Viewer:
             problems += probs
             if glb is None:
                 continue
-            m = np.asarray(model.frame_placement(q, link)).reshape(len(q), 4, 4)
-            pos = m[:, :3, 3].astype(np.float32)
-            wxyz = quaternions_wxyz(m[:, :3, :3]).astype(np.float32)
-            handle = self._server.scene.add_glb(
-                f"/robot/{link}", glb, position=tuple(pos[0]), wxyz=tuple(wxyz[0])
-            )
-            self._links.append((handle, pos, wxyz))
+            b = body_of[link]
+            fixed = _inverse(world[0, b]) @ np.asarray(model.frame_placement(q[0], link))
+            scene.add_glb(
+                f"{paths[b]}/{_node(link)}.visual", glb, position=tuple(fixed[:3, 3]),
+                wxyz=tuple(quaternions_wxyz(fixed[:3, :3])),
+            )  # fmt: skip
+            drawn += 1
         if missing:
             problems.append(f"links not in the model (skipped): {', '.join(missing[:6])}")
         if problems:
@@ -270,9 +333,22 @@ class Viewer:
                 ModelWarning,
                 stacklevel=2,
             )
-        if not self._links:
+        if not drawn:
             raise InvalidArgumentError(f"{rec.source}: the robot's URDF has no shape to draw")
         self._base_xy = np.asarray(q[:, :2], dtype=np.float64)
+        self.links_drawn = drawn
+
+    def _show_robot(self, k: int) -> None:
+        """Sends the placements of the bodies that moved since the last frame sent."""
+        pos, wxyz = self._body_pos[k], self._body_wxyz[k]
+        moved = (np.abs(pos - self._sent_pos).max(axis=1) > _STILL) | (
+            np.abs(wxyz - self._sent_wxyz).max(axis=1) > _STILL
+        )
+        for i in np.flatnonzero(moved):
+            handle = self._bodies[i]
+            handle.position = pos[i]
+            handle.wxyz = wxyz[i]
+        self._sent_pos[moved], self._sent_wxyz[moved] = pos[moved], wxyz[moved]
 
     def _segments(self, xy: FloatArray, every: int, z: float) -> NDArray[np.float32]:
         p = xy[::every]
@@ -487,14 +563,14 @@ class Viewer:
             gui.add_markdown(self._summary())
 
         self._time_slider.on_update(
-            lambda _: self._show(self.record.index(self._time_slider.value))
+            lambda _: self._request(self.record.index(self._time_slider.value))
         )
         self._play_button.on_click(lambda _: self._set_playing(not self._playing))
         self._speed_box.on_update(lambda _: self._set_speed(self._speed_box.value))
         self._steps.on_click(self._on_step)
         for key, box in self._toggles.items():
             box.on_update(self._toggler(key, box))
-        self._nodes["robot"] = [h for h, _, _ in self._links]
+        self._nodes["robot"] = [self._bodies[0]]  # the root: its subtree hides with it
         self._nodes["forces"] = [*self._force_arrows]
         self._nodes["now"] = [
             self._zmp_dot, self._ref_dot, self._com_dot, self._com_ground, self._support
@@ -550,6 +626,24 @@ class Viewer:
 
     # -- the frame --------------------------------------------------------------------------
 
+    def _request(self, k: int) -> None:
+        """Asks for sample ``k`` to be shown; the render thread sends the latest asked for, so
+        a scrub faster than frames are sent skips frames instead of queueing them."""
+        with self._wake:
+            self._want = k
+            self._wake.notify_all()
+
+    def _render_loop(self) -> None:
+        while not self._stopped.is_set():
+            with self._wake:
+                while self._want is None and not self._stopped.is_set():
+                    self._wake.wait(0.2)
+                k, self._want = self._want, None
+            if k is not None and not self._stopped.is_set():
+                self._show(k)
+                with self._wake:
+                    self._wake.notify_all()
+
     def _play_loop(self) -> None:
         last = time.monotonic()
         while not self._stopped.wait(1.0 / _FPS):
@@ -573,9 +667,7 @@ class Viewer:
                 return
             with self._server.atomic():
                 if self._toggles_on("robot"):
-                    for handle, pos, wxyz in self._links:
-                        handle.position = pos[k]
-                        handle.wxyz = wxyz[k]
+                    self._show_robot(k)
                 if self._toggles_on("now"):
                     self._show_now(k)
                 if self._toggles_on("forces"):
