@@ -8,6 +8,7 @@ browser fails the test instead of skipping it).
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import socket
@@ -54,17 +55,19 @@ def _status(browser: Browser) -> str:
     return next((line for line in text.splitlines() if line.startswith("t = ")), "")
 
 
-def _settled(browser: Browser, timeout: float = 60.0) -> np.ndarray:
-    """A screenshot once two in a row (0.7 s apart) agree: the scene has loaded and faded in."""
+def _settled(browser: Browser, timeout: float = 120.0) -> np.ndarray:
+    """A screenshot once the 3D scene shows something (not a blank canvas) and three in a row
+    (0.7 s apart) agree: the scene has loaded and faded in (slow on a loaded machine)."""
     deadline = time.monotonic() + timeout
-    last = browser.screenshot()
+    shots = [browser.screenshot()]
     while time.monotonic() < deadline:
         time.sleep(0.7)
-        shot = browser.screenshot()
-        if np.abs(shot.astype(int) - last).mean() < 0.05 and shot.std() > 5:
-            return shot
-        last = shot
-    raise AssertionError("the page kept changing (or stayed blank) for a minute")
+        shots = [*shots[-2:], browser.screenshot()]
+        if len(shots) == 3 and _scene(shots[-1]).std() > 10:
+            diffs = [np.abs(a.astype(int) - b).mean() for a, b in itertools.pairwise(shots)]
+            if max(diffs) < 0.05:
+                return shots[-1]
+    raise AssertionError("the scene kept changing (or stayed blank) for two minutes")
 
 
 def _scene(shot: np.ndarray) -> np.ndarray:
