@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import gzmp
 from gzmp import plotting
 from gzmp.footsteps import FootstepPlan, paper_walk
 from gzmp.plotting import plot_footprints, plot_general_pattern, plot_table_cart_pattern
@@ -95,7 +96,7 @@ def test_bad_shapes_raise(tmp_path: pathlib.Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def pushed_walk() -> dict:
+def pushed_walk() -> object:
     import gzmp
 
     cfg = gzmp.config.from_dict(
@@ -104,13 +105,12 @@ def pushed_walk() -> dict:
             "walk": {"push": {"force": 6.0, "start": 1.6, "end": 1.8}},
         }
     )
-    log, metrics = gzmp.walking.run_experiment(cfg)
-    return {**log, "metrics": metrics}
+    return gzmp.run(cfg)
 
 
 @pytest.mark.parametrize("figure", ["overview", "contacts", "joints", "swing", "walk"])
 def test_walk_figures_are_readable_pngs(
-    pushed_walk: dict, tmp_path: pathlib.Path, figure: str
+    pushed_walk: gzmp.Walk, tmp_path: pathlib.Path, figure: str
 ) -> None:
     from PIL import Image
 
@@ -141,7 +141,7 @@ def test_limit_usage_is_zero_mid_range_and_one_at_the_limits() -> None:
     assert np.isnan(usage[:, 2]).all()  # no limits: no usage
 
 
-def test_the_cop_in_sole_coordinates_matches_the_frame_by_hand(pushed_walk: dict) -> None:
+def test_the_cop_in_sole_coordinates_matches_the_frame_by_hand(pushed_walk: gzmp.Walk) -> None:
     """The contacts figure's CoP: the world CoP brought into the sole frame, checked at one
     sample against Model.frame_placement directly; it lies inside the sole while loaded."""
     from gzmp.viewer import load
@@ -154,8 +154,8 @@ def test_the_cop_in_sole_coordinates_matches_the_frame_by_hand(pushed_walk: dict
     for j, frame in enumerate(robot.sole_frames):
         if not rec.stance()[k, j]:
             continue
-        m = robot.model.frame_placement(pushed_walk["q"][k], frame)
-        by_hand = m[:3, :3].T @ (pushed_walk["foot_cop"][k, j] - m[:3, 3])
+        m = robot.model.frame_placement(pushed_walk.q[k], frame)
+        by_hand = m[:3, :3].T @ (pushed_walk.foot_cop[k, j] - m[:3, 3])
         np.testing.assert_allclose(local[k, j], by_hand[:2], atol=1e-12)
     length, width = robot.sole_size
     ok = np.isfinite(local).all(axis=2)

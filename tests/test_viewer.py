@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import json
 import pathlib
-import shutil
 import socket
 import subprocess
 import sys
-import types
 import urllib.request
 
 import numpy as np
@@ -24,100 +22,78 @@ trimesh = pytest.importorskip("trimesh", reason="the viewer extra: pip install '
 
 
 @pytest.fixture(scope="module")
-def walk() -> tuple[dict, dict]:
+def walk() -> gzmp.Walk:
     cfg = gzmp.config.from_dict(
         {"plan": {"n_steps": 2}, "walk": {"push": {"force": 6.0, "start": 1.6, "end": 1.8}}}
     )
-    return gzmp.walking.run_experiment(cfg)
+    return gzmp.run(cfg)
+
+
+_TYPED = ("walk_json", "config_json", "robot_json", "robot_urdf", "plan_json")
 
 
 @pytest.fixture(scope="module")
-def today_npz(walk: tuple[dict, dict], tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
-    path = tmp_path_factory.mktemp("logs") / "today.npz"
-    gzmp.walking.save_log(walk[0], path)
+def saved(walk: gzmp.Walk, tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
+    return walk.save(tmp_path_factory.mktemp("logs") / "walk.npz")
+
+
+@pytest.fixture(scope="module")
+def today_npz(saved: pathlib.Path) -> pathlib.Path:
+    """A log as gzmp 0.1 wrote it: the channels, settings_json, footstep_*, fell_at."""
+    with np.load(saved) as z:
+        arrays = {k: z[k] for k in z.files if k not in _TYPED and k != "foot_target"}
+    path = saved.with_name("today.npz")
+    np.savez_compressed(path, **arrays)
     return path
 
 
-def _typed_npz(log: dict, path: pathlib.Path, urdf: pathlib.Path) -> None:
-    """The typed walk's layout (issue 22): channels + config_json, robot_json, robot_urdf,
-    plan_json, walk_json, and the planned foot_target channel."""
-    record = source.load(log)
-    steps = log["plan"].footsteps()
-    arrays = {k: v for k, v in record.channels.items()}
-    arrays["foot_target"] = record.foot_target()
-    robot = {**log["settings"]["robot"], "urdf": str(urdf)}
-    plan = {
-        "footholds": [
-            {"position": list(p), "yaw": float(y), "side": "left" if s > 0 else "right",
-             "time": float(t), "liftoff": None if np.isnan(lo) else float(lo)}
-            for p, y, s, t, lo in zip(
-                steps.position, steps.yaw, steps.side, steps.time, steps.liftoff, strict=True
-            )
-        ]
-    }  # fmt: skip
-    walk_json = {"dt": 0.001, "fell_at": None, "stop_reason": "end", "replans": [], "metrics": {}}
-    np.savez_compressed(
-        path,
-        **arrays,
-        config_json=np.asarray(json.dumps({**log["settings"], "source": "<dict>"})),
-        robot_json=np.asarray(json.dumps(robot)),
-        robot_urdf=np.asarray(urdf.read_text()),
-        plan_json=np.asarray(json.dumps(plan)),
-        walk_json=np.asarray(json.dumps(walk_json)),
-    )
-
-
 def test_every_form_of_a_walk_reads_the_same(
-    walk: tuple[dict, dict], today_npz: pathlib.Path, tmp_path: pathlib.Path
+    walk: gzmp.Walk, saved: pathlib.Path, today_npz: pathlib.Path, tmp_path: pathlib.Path
 ) -> None:
-    log, _ = walk
-    urdf = tmp_path / "robot" / "biped12.urdf"
-    urdf.parent.mkdir()
-    shutil.copy(gzmp.robots.folder("biped12") / "biped12.urdf", urdf)
-    typed = tmp_path / "typed.npz"
-    _typed_npz(log, typed, urdf)
-    shutil.rmtree(urdf.parent)  # the log replays alone: the URDF text travels with it
-    settings = {k: v for k, v in log["settings"].items() if k != "controller"}
-    walk_like = types.SimpleNamespace(
-        **{k: log[k] for k in source.CHANNELS if k in log},
-        config=gzmp.config.from_dict(settings),
-        plan=log["plan"],
-        replans=[],
-        fell_at=None,
-    )
+    with np.load(saved) as z:
+        moved = {k: z[k] for k in z.files}
+    robot = json.loads(str(moved["robot_json"]))
+    robot["description"] = {**robot["description"], "urdf": str(tmp_path / "gone.urdf")}
+    moved["robot_json"] = np.asarray(json.dumps(robot))
+    np.savez_compressed(tmp_path / "moved.npz", **moved)  # the log replays without its URDF
+    with np.load(today_npz) as z:
+        mapping = {k: z[k] for k in z.files}
     forms = {
-        "mapping": source.load(log),
-        "today's npz": source.load(today_npz),
-        "typed npz": source.load(typed),
-        "Walk-like": source.load(walk_like),
+        "Walk": source.load(walk),
+        "Walk.save": source.load(saved),
+        "Walk.load": source.load(gzmp.Walk.load(saved)),
+        "URDF file gone": source.load(tmp_path / "moved.npz"),
+        "gzmp 0.1 npz": source.load(today_npz),
+        "mapping": source.load(mapping),
     }
-    ref = forms["mapping"]
+    ref = forms["Walk"]
     for name, rec in forms.items():
-        assert len(rec) == len(log["t"]), name
+        assert len(rec) == len(walk), name
         for key in ("q", "zmp", "com", "foot_wrench", "contact"):
-            np.testing.assert_array_equal(rec[key], log[key], err_msg=f"{name}: {key}")
-        assert rec.robot().model.nq == log["q"].shape[1], name
+            np.testing.assert_array_equal(rec[key], walk[key], err_msg=f"{name}: {key}")
+        assert rec.robot().model.nq == walk.q.shape[1], name
         np.testing.assert_allclose(rec.footholds.position, ref.footholds.position, err_msg=name)
         np.testing.assert_array_equal(rec.footholds.side, ref.footholds.side, err_msg=name)
-        # the planned soles: from the plan object, rebuilt from footholds + timing, or the channel
-        np.testing.assert_allclose(rec.foot_target(), ref.foot_target(), atol=1e-9, err_msg=name)
+        # the planned soles: the log's channel, or rebuilt from footholds + timing (gzmp 0.1)
+        np.testing.assert_allclose(rec.foot_target(), walk.foot_target, atol=1e-6, err_msg=name)
         assert [p.start for p in rec.pushes()] == pytest.approx([1.6], abs=2e-3), name
-    assert forms["typed npz"].urdf_text is not None
-    assert pathlib.Path(forms["typed npz"].robot_config().urdf).exists()  # written from the text
+        assert rec.name == "walk" or rec.name == walk.config_dict["name"], name
+    gone = forms["URDF file gone"]
+    assert gone.urdf_text and pathlib.Path(gone.robot_config().urdf).exists()  # from the text
 
 
-def test_the_measured_soles_follow_the_plan(walk: tuple[dict, dict]) -> None:
+def test_the_measured_soles_follow_the_plan(walk: gzmp.Walk) -> None:
     """A physical check of the two sides the figures compare: the soles placed by the walk's
     forward kinematics are where the plan puts them, within millimetres, and the stance feet
     rest flat at z = 0 (contact penetration aside)."""
-    rec = source.load(walk[0])
+    rec = source.load(walk)
     err = rec.sole_centres() - rec.foot_target()
     assert np.abs(err[..., :3]).max() < 5e-3
     assert np.abs(err[..., 3]).max() < np.radians(2.0)
     stance = rec.stance()
     assert np.abs(rec.sole_centres()[..., 2][stance]).max() < 3e-3
     joints = rec.joint_positions()
-    np.testing.assert_allclose(joints, walk[0]["q"][:, 7:], atol=1e-12)  # one coordinate each
+    np.testing.assert_allclose(joints, walk.q[:, 7:], atol=1e-12)  # one coordinate each
 
 
 @pytest.mark.parametrize(
@@ -143,8 +119,8 @@ def test_a_file_that_is_no_log_is_refused(tmp_path: pathlib.Path) -> None:
         source.load(junk)
 
 
-def test_a_log_of_another_robot_is_refused(walk: tuple[dict, dict]) -> None:
-    log = {**walk[0], "q": walk[0]["q"][:, :10]}
+def test_a_log_of_another_robot_is_refused(walk: gzmp.Walk) -> None:
+    log = {**walk.channels, "q": walk.q[:, :10], "config_json": walk.config_dict}
     with pytest.raises(InvalidArgumentError, match="not of this robot"):
         source.load(log).robot()
 
@@ -268,9 +244,9 @@ def test_real_robots_meshes_load(urdf: str, extension: str, links: int) -> None:
     assert drawn >= links
 
 
-def test_view_from_python_serves_seeks_plays_and_stops(walk: tuple[dict, dict]) -> None:
+def test_view_from_python_serves_seeks_plays_and_stops(walk: gzmp.Walk) -> None:
     pytest.importorskip("viser", reason="the viewer extra: pip install 'gzmp[viewer]'")
-    viewer = gzmp.view(walk[0], port=0, block=False, announce=False)
+    viewer = gzmp.view(walk, port=0, block=False, announce=False)
     try:
         assert viewer.wait_ready(60)
         port = int(viewer.url.rsplit(":", 1)[1])

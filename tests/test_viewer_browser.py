@@ -36,10 +36,8 @@ pytestmark = pytest.mark.slow
 def log_path(tmp_path_factory: pytest.TempPathFactory) -> str:
     import gzmp
 
-    log, _ = gzmp.experiments.run("general_predicted", n_steps=2)
-    path = tmp_path_factory.mktemp("view") / "walk.npz"
-    gzmp.walking.save_log(log, path)
-    return str(path)
+    walk = gzmp.run(gzmp.experiments.configuration("general_predicted", n_steps=2))
+    return str(walk.save(tmp_path_factory.mktemp("view") / "walk.npz"))
 
 
 def _label_click(browser: Browser, label: str) -> None:

@@ -168,21 +168,21 @@ def simulate(
     animate: bool = False,
     figures: str | Sequence[str] | None = None,
 ) -> dict[str, Any]:
-    """Walks ``config`` in closed loop on its robot (:func:`gzmp.walking.run_experiment`); writes
-    into folder ``out``: ``NAME.npz`` (the 1 kHz log and ``config_json``), ``metrics.json``, the
-    ``figures`` (:func:`figure_names`; by default :data:`DEFAULT_FIGURES`: ``walk_NAME.png`` as
-    the paper's Figs. 5, 7, 9, ``footprints_NAME.png`` as Figs. 6, 8, 10, ``overview_NAME.png``)
-    and, with ``animate``, ``walk_NAME.gif``. Returns the metrics plus ``files``."""
+    """Walks ``config`` in closed loop on its robot (:func:`gzmp.run`); writes into folder
+    ``out``: ``NAME.npz`` (the walk, :meth:`gzmp.Walk.save`), ``metrics.json``, the ``figures``
+    (:func:`figure_names`; by default :data:`DEFAULT_FIGURES`: ``walk_NAME.png`` as the paper's
+    Figs. 5, 7, 9, ``footprints_NAME.png`` as Figs. 6, 8, 10, ``overview_NAME.png``) and, with
+    ``animate``, ``walk_NAME.gif``. Returns the metrics plus ``files``."""
     from gzmp import animation, walking
 
     names = figure_names(figures)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log, metrics = walking.run_experiment(config, progress=progress)
+    log = walking.run(config, progress=progress)
+    metrics = dict(log.metrics)
     name = config.name
-    log_path = out / f"{name}.npz"
-    walking.save_log({**log, "settings": {**log["settings"], "config": config.to_dict()}}, log_path)
-    files = [log_path, *write_figures({**log, "metrics": metrics}, out, name, names)]
+    log_path = log.save(out / f"{name}.npz")
+    files = [log_path, *write_figures(log, out, name, names)]
     if animate:
         files.append(
             animation.write_walk_animation(

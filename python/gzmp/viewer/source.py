@@ -369,6 +369,25 @@ def _from_npz(path: pathlib.Path) -> WalkRecord:
 
 
 def _from_walk(w: Any) -> WalkRecord:
+    if hasattr(w, "channels") and hasattr(w, "config_dict"):  # gzmp.Walk
+        data = {
+            **dict(w.channels),
+            "config_json": dict(w.config_dict),
+            "robot_json": dict(getattr(w, "robot", {}) or {}),
+            "plan_json": dict(getattr(w, "plan_dict", {}) or {}),
+            "walk_json": {
+                key: getattr(w, key, None) for key in ("dt", "fell_at", "stop_reason", "replans")
+            },
+            "metrics": getattr(w, "metrics", None),
+        }
+        if getattr(w, "plan", None) is not None:
+            data["plan"] = w.plan
+        for key in _PER_JOINT:
+            value = w.get(key) if hasattr(w, "get") else None
+            if value is not None:
+                data[key] = np.asarray(value)
+        data["walk_json"] = {k: v for k, v in data["walk_json"].items() if v is not None}
+        return _from_mapping(data, f"<{type(w).__name__}>")
     data: dict[str, Any] = {}
     for key in CHANNELS:
         value = getattr(w, key, None)
@@ -424,8 +443,9 @@ def _from_mapping(m: Mapping[str, Any], source: str) -> WalkRecord:
     config = _mapping(m.get("config_json")) or _mapping(settings.get("config")) or None
     if config is None and settings.get("robot") is not None:
         config = {k: v for k, v in settings.items() if k != "config"}
-    robot = _mapping(m.get("robot_json")) or _mapping((config or {}).get("robot"))
-    robot = robot or _mapping(settings.get("robot"))
+    robot_json = _mapping(m.get("robot_json"))
+    robot = _mapping(robot_json.get("description")) or robot_json  # gzmp.Walk: "description"
+    robot = robot or _mapping((config or {}).get("robot")) or _mapping(settings.get("robot"))
     if not robot:
         robot = {"urdf": "biped12"}  # a log without a description: the paper's robot
     plan_obj = m.get("plan")
@@ -439,7 +459,7 @@ def _from_mapping(m: Mapping[str, Any], source: str) -> WalkRecord:
         name=name,
         channels=channels,
         robot_description=dict(robot),
-        urdf_text=str(m["robot_urdf"]) if m.get("robot_urdf") is not None else None,
+        urdf_text=str(m.get("robot_urdf") or robot_json.get("urdf") or "") or None,
         footholds=footholds,
         replans=[dict(r) for r in (replans or [])],
         fell_at=fell_at,
@@ -450,6 +470,12 @@ def _from_mapping(m: Mapping[str, Any], source: str) -> WalkRecord:
         extras=extras,
         source=source,
     )
+    for key in _PER_JOINT:  # gzmp.Walk keeps them in its summary
+        if key not in extras and walk.get(key) is not None:
+            extras[key] = np.asarray(walk[key], dtype=float)
+    record._cache["plan_timing"] = {
+        k: v for k, v in _mapping(m.get("plan_json")).items() if isinstance(v, int | float)
+    }
     if "dt" in walk or "dt" in m:
         record._cache["dt"] = float(walk.get("dt", m.get("dt")))
     return record
@@ -461,10 +487,10 @@ def _mapping(x: Any) -> dict[str, Any]:
 
 def _footholds(m: Mapping[str, Any], plan: Any) -> Footholds | None:
     plan_json = _mapping(m.get("plan_json"))
-    holds = plan_json.get("footholds") if plan_json else None
+    holds = plan_json.get("footholds", plan_json if "position" in plan_json else None)
     if holds:
         if isinstance(holds, Mapping):
-            cols = dict(holds)
+            cols = {k: holds[k] for k in ("position", "yaw", "side", "time", "liftoff") if k in holds}
         else:
             cols = {k: [h.get(k) for h in holds] for k in holds[0]}
         k = len(cols["yaw"])
@@ -529,7 +555,7 @@ def _rebuilt_plan(record: WalkRecord) -> Any:
     holds, cfg = record.footholds, record.config
     if holds is None or cfg is None or len(holds) < 2:
         return None
-    p = _mapping(cfg.get("plan"))
+    p = {**_mapping(cfg.get("plan")), **record._cache.get("plan_timing", {})}
     try:
         from gzmp.footsteps import Footsteps
         from gzmp.planning import StepPlan
