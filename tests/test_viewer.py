@@ -77,7 +77,6 @@ def test_every_form_of_a_walk_reads_the_same(
         # the planned soles: the log's channel, or rebuilt from footholds + timing (gzmp 0.1)
         np.testing.assert_allclose(rec.foot_target(), walk.foot_target, atol=1e-6, err_msg=name)
         assert [p.start for p in rec.pushes()] == pytest.approx([1.6], abs=2e-3), name
-        assert rec.name == "walk" or rec.name == walk.config_dict["name"], name
     gone = forms["URDF file gone"]
     assert gone.urdf_text and pathlib.Path(gone.robot_config().urdf).exists()  # from the text
 

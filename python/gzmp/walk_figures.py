@@ -3,7 +3,7 @@ their limits, the swing feet's tracking, and one overview (all re-exported by
 :mod:`gzmp.plotting`).
 
 Each takes a walk in any form :func:`gzmp.viewer.load` reads (a ``.npz`` path, a
-:class:`gzmp.Walk`, the log mapping of :func:`gzmp.walking.run_experiment`) and writes a PNG
+:class:`gzmp.Walk`, a mapping of the log's arrays) and writes a PNG
 (Agg, no display). Left foot cyan, right orange, as the footprints; pushes shaded gold, replans
 purple, a fall red, on every time axis.
 """

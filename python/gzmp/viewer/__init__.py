@@ -46,7 +46,7 @@ def view(
     at: float | None = None,
 ) -> Any:
     """Serves the 3D replay of ``walk`` (a ``.npz`` path, a :class:`gzmp.Walk`, a log mapping
-    as :func:`gzmp.walking.run_experiment` returns, or a :class:`WalkRecord`) on
+    of the log's arrays, or a :class:`WalkRecord`) on
     ``http://127.0.0.1:PORT``.
 
     ``port``: asked for (0: any free one; a busy one: the next free). ``announce``: print the

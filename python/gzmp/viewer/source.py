@@ -1,6 +1,6 @@
 """One reader for every form a walk comes in: :func:`load` takes a ``.npz`` path, a
-:class:`gzmp.Walk`-like object, a log mapping (what :func:`gzmp.walking.run_experiment` returns)
-or a :class:`WalkRecord`, and gives a :class:`WalkRecord`: the log's channels at the simulator
+:class:`gzmp.Walk` (what :func:`gzmp.run` returns), a mapping of the log's arrays or a
+:class:`WalkRecord`, and gives a :class:`WalkRecord`: the log's channels at the simulator
 period, the robot's description (and the URDF text when the log carries it), the footholds, the
 replans, the fall.
 
@@ -332,7 +332,7 @@ class WalkRecord:
 def load(x: Any) -> WalkRecord:
     """A :class:`WalkRecord` of ``x``: a ``.npz`` path (either layout, see the module), a
     :class:`gzmp.Walk`-like object (attributes named as the channels, ``.config``, ``.plan``,
-    ``.metrics``), a log mapping as :func:`gzmp.walking.run_experiment` returns, or a record."""
+    ``.metrics``), a mapping of the log's arrays (a loaded ``.npz``), or a record."""
     if isinstance(x, WalkRecord):
         return x
     if isinstance(x, str | os.PathLike):
@@ -354,14 +354,6 @@ def _from_npz(path: pathlib.Path) -> WalkRecord:
             data: dict[str, Any] = {k: z[k] for k in z.files}
     except (OSError, ValueError) as e:
         raise InvalidArgumentError(f"{path}: not a walk log (.npz): {e}") from None
-    for key in _JSON_KEYS:
-        if key in data:
-            try:
-                data[key] = json.loads(str(data[key]))
-            except json.JSONDecodeError as e:
-                raise InvalidArgumentError(f"{path}: {key} is not JSON: {e}") from None
-    if "robot_urdf" in data:
-        data["robot_urdf"] = str(data["robot_urdf"])
     record = _from_mapping(data, str(path))
     if record.name == "walk" and path.stem:
         record.name = path.stem
@@ -423,6 +415,15 @@ def _source_dir(source: Any) -> pathlib.Path | None:
 
 
 def _from_mapping(m: Mapping[str, Any], source: str) -> WalkRecord:
+    m = dict(m)
+    for key in _JSON_KEYS:  # as an .npz holds them: JSON text in 0-d string arrays
+        if isinstance(m.get(key), str | np.ndarray):
+            try:
+                m[key] = json.loads(str(m[key]))
+            except json.JSONDecodeError as e:
+                raise InvalidArgumentError(f"{source}: {key} is not JSON: {e}") from None
+    if isinstance(m.get("robot_urdf"), np.ndarray):
+        m["robot_urdf"] = str(m["robot_urdf"])
     if "t" not in m:
         raise InvalidArgumentError(f"{source}: not a walk log: no 't' (has {sorted(m)[:12]})")
     t = np.asarray(m["t"], dtype=np.float64)
@@ -490,7 +491,8 @@ def _footholds(m: Mapping[str, Any], plan: Any) -> Footholds | None:
     holds = plan_json.get("footholds", plan_json if "position" in plan_json else None)
     if holds:
         if isinstance(holds, Mapping):
-            cols = {k: holds[k] for k in ("position", "yaw", "side", "time", "liftoff") if k in holds}
+            keys = ("position", "yaw", "side", "time", "liftoff")
+            cols = {k: holds[k] for k in keys if k in holds}
         else:
             cols = {k: [h.get(k) for h in holds] for k in holds[0]}
         k = len(cols["yaw"])
