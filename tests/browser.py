@@ -83,22 +83,35 @@ class Browser:
             stderr=subprocess.PIPE,
             preexec_fn=_die_with_parent,
         )
-        port = self._devtools_port(timeout)
-        deadline = time.monotonic() + timeout
+        self._port = self._devtools_port(timeout)
+        self._timeout = timeout
+        self._connect_to = connect
+        self._ids = itertools.count(1)
+        self.events: list[dict[str, Any]] = []
+        self._enabled: list[str] = []
+        self._lock = threading.Lock()
+        self._ws: Any = None
+        self._attach()
+
+    def _attach(self) -> None:
+        """Connects to the page (again: a navigation may move it to a new renderer)."""
+        if self._ws is not None:
+            self._ws.close()
+        deadline = time.monotonic() + self._timeout
         page = None
         while page is None and time.monotonic() < deadline:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=5) as r:
+            url = f"http://127.0.0.1:{self._port}/json/list"
+            with urllib.request.urlopen(url, timeout=5) as r:
                 pages = [p for p in json.load(r) if p.get("type") == "page"]
-            page = pages[0]["webSocketDebuggerUrl"] if pages else None
+            page = pages[0].get("webSocketDebuggerUrl") if pages else None
             if page is None:
                 time.sleep(0.1)
         if page is None:
             self.close()
             raise RuntimeError("Chromium opened no page")
-        self._ws = connect(page, max_size=None, open_timeout=timeout)
-        self._ids = itertools.count(1)
-        self.events: list[dict[str, Any]] = []
-        self._lock = threading.Lock()
+        self._ws = self._connect_to(page, max_size=None, open_timeout=self._timeout)
+        for domain in self._enabled:  # what was enabled stays so
+            self._send(domain, {}, self._timeout)
 
     def _devtools_port(self, timeout: float) -> int:
         assert self.proc.stderr is not None
@@ -122,22 +135,34 @@ class Browser:
             pass
 
     def call(self, method: str, timeout: float = 30.0, **params: Any) -> dict[str, Any]:
-        """Sends ``method`` and returns its result (events met meanwhile go to :attr:`events`)."""
+        """Sends ``method`` and returns its result (events met meanwhile go to :attr:`events`);
+        reattaches once if the page moved to another renderer."""
         with self._lock:
-            ident = next(self._ids)
-            self._ws.send(json.dumps({"id": ident, "method": method, "params": params}))
-            deadline = time.monotonic() + timeout
-            while True:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise TimeoutError(f"DevTools {method} did not answer in {timeout} s")
-                msg = json.loads(self._ws.recv(timeout=left))
-                if msg.get("id") == ident:
-                    if "error" in msg:
-                        raise RuntimeError(f"DevTools {method}: {msg['error']}")
-                    return dict(msg.get("result", {}))
-                if "method" in msg:
-                    self.events.append(msg)
+            if method.endswith(".enable") and method not in self._enabled:
+                self._enabled.append(method)
+            try:
+                return self._send(method, params, timeout)
+            except RuntimeError as e:
+                if "Not attached" not in str(e) and "not found" not in str(e).lower():
+                    raise
+                self._attach()
+                return self._send(method, params, timeout)
+
+    def _send(self, method: str, params: dict[str, Any], timeout: float) -> dict[str, Any]:
+        ident = next(self._ids)
+        self._ws.send(json.dumps({"id": ident, "method": method, "params": params}))
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"DevTools {method} did not answer in {timeout} s")
+            msg = json.loads(self._ws.recv(timeout=left))
+            if msg.get("id") == ident:
+                if "error" in msg:
+                    raise RuntimeError(f"DevTools {method}: {msg['error']}")
+                return dict(msg.get("result", {}))
+            if "method" in msg:
+                self.events.append(msg)
 
     def evaluate(self, expression: str) -> Any:
         """The value of a JavaScript expression in the page (promises awaited)."""
@@ -167,7 +192,7 @@ class Browser:
     def close(self) -> None:
         """Ends the browser (and its child processes) and removes its profile."""
         try:
-            ws = getattr(self, "_ws", None)
+            ws = getattr(self, "_ws", None)  # may be unset when start-up failed
             if ws is not None:
                 ws.close()
         finally:
