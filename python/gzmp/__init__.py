@@ -62,13 +62,14 @@ from gzmp.footsteps import FootstepPlan, paper_walk
 _SUBMODULES = (
     "analysis", "animation", "bench", "cli", "config", "experiments", "footsteps", "planning",
     "plotting", "prediction", "progress", "replanning", "scenario", "studies",
-    "walking",
+    "viewer", "walk_figures", "walking",
 )  # fmt: skip
 _FUNCTIONS = {
     "sweep": "gzmp.studies",
     "tune": "gzmp.studies",
     "run": "gzmp.walking",
     "Walk": "gzmp.walking",
+    "view": "gzmp.viewer",
 }
 
 

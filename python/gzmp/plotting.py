@@ -31,13 +31,19 @@ from matplotlib.patches import Patch, Polygon
 from numpy.typing import NDArray
 
 __all__ = [
+    "mark_events",
+    "plot_contacts",
     "plot_footprints",
     "plot_general_pattern",
+    "plot_joints",
+    "plot_overview",
     "plot_predicted_momentum",
     "plot_sweep",
+    "plot_swing",
     "plot_table_cart_pattern",
     "plot_walk",
     "plot_walk_footprints",
+    "push_spans",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -86,12 +92,57 @@ def _model_name(traj: Any, fallback: str) -> str:
     return _MODEL_NAMES.get(str(model), fallback) if model is not None else fallback
 
 
+def _walk(log: Any) -> Any:
+    """A walk as :class:`gzmp.viewer.WalkRecord` (every form :func:`gzmp.viewer.load` reads)."""
+    from gzmp.viewer.source import load
+
+    return load(log)
+
+
 def _save(fig: Figure, path: str | os.PathLike[str], dpi: int) -> pathlib.Path:
     out = pathlib.Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, format="png", dpi=dpi)
     fig.clear()
     return out
+
+
+def push_spans(t: FloatArray, force: FloatArray, gap: float = 0.05) -> list[tuple[float, float]]:
+    """The stretches ``[(start, end)]`` [s] of a non-zero horizontal external force
+    ``force (N, 3)`` at times ``t (N,)``, those less than ``gap`` [s] apart merged (a random
+    disturbance resampled every few ms is one stretch)."""
+    on = np.linalg.norm(np.asarray(force)[:, :2], axis=1) > 0
+    if not on.any():
+        return []
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    spans = [[float(t[starts[0]]), float(t[ends[0]]) + dt]]
+    for a, b in zip(starts[1:], ends[1:], strict=True):
+        if t[a] - spans[-1][1] <= gap:
+            spans[-1][1] = float(t[b]) + dt
+        else:
+            spans.append([float(t[a]), float(t[b]) + dt])
+    return [(a, b) for a, b in spans]
+
+
+def mark_events(
+    ax: Axes,
+    spans: list[tuple[float, float]],
+    replans: list[float] = (),  # type: ignore[assignment]
+    fell_at: float | None = None,
+) -> None:
+    """Shades the pushes ``spans`` (gold), draws the replans (purple, dotted) and the fall (red)
+    on a time axis; labelled once for a legend."""
+    for i, (a, b) in enumerate(spans):
+        ax.axvspan(a, b, color="gold", alpha=0.18, linewidth=0, label="push" if i == 0 else None)
+    for i, at in enumerate(replans):
+        ax.axvline(
+            at, color="tab:purple", linestyle=":", linewidth=1.0,
+            label="replan" if i == 0 else None,
+        )  # fmt: skip
+    if fell_at is not None:
+        ax.axvline(fell_at, color="red", linewidth=1.2, label="fall")
 
 
 def _zmp_com_row(axes: NDArray[Any], d: dict[str, Any]) -> None:
@@ -328,16 +379,18 @@ def plot_walk(
     """Time series of a closed-loop walk (the paper's Figs. 5, 7, 9): desired vs measured
     ZMP, their difference, COM reference vs actual, HAM target vs actual, x and y.
 
-    ``log`` is the mapping ``gzmp.walking.run`` returns (``t (N,)``, ``zmp``, ``zmp_ref``,
-    ``com``, ``com_ref``, ``ham``, ``ham_ref``, ``external_force``); every ``every``-th sample
-    is drawn. The push / disturbance, when present, is shaded; replans (``log["replans"]``)
-    are dotted vertical lines.
+    ``log``: a walk in any form :func:`gzmp.viewer.load` reads (the mapping
+    ``gzmp.walking.run`` returns: ``t (N,)``, ``zmp``, ``zmp_ref``, ``com``, ``com_ref``,
+    ``ham``, ``ham_ref``, ``external_force``; a ``.npz`` path; a :class:`gzmp.Walk`); every
+    ``every``-th sample is drawn. The push / disturbance, when present, is shaded; replans are
+    dotted vertical lines, a fall a red one.
     """
+    log = _walk(log)
     t = np.asarray(log["t"])[::every]
     sl = slice(None, None, every)
     fig = Figure(figsize=(12.0, 10.5), layout="constrained")
     axes = fig.subplots(4, 2, sharex=True)
-    pushed = np.linalg.norm(np.asarray(log["external_force"])[sl, :2], axis=1) > 0
+    spans = push_spans(np.asarray(log["t"]), np.asarray(log["external_force"]))
     for j in range(2):
         ax = axes[0, j]
         ax.plot(t, log["zmp"][sl, j], color="tab:red", linewidth=0.8, label="ZMP (measured)")
@@ -357,23 +410,7 @@ def plot_walk(
         ax.plot(t, log["ham"][sl, j], color="tab:green", linewidth=1.0, label="HAM (measured)")
         ax.set_ylabel(f"H_{_AXES[j]} [kg m²/s]")
         for ax in axes[:, j]:
-            if pushed.any():
-                ax.fill_between(
-                    t,
-                    0,
-                    1,
-                    where=pushed,
-                    transform=ax.get_xaxis_transform(),
-                    color="gold",
-                    alpha=0.25,
-                    linewidth=0,
-                    label="disturbance",
-                )
-            for i, replan in enumerate(log.get("replans", ())):
-                ax.axvline(
-                    replan["time"], color="tab:purple", linestyle=":", linewidth=1.0,
-                    label="replan" if i == 0 else None,
-                )  # fmt: skip
+            mark_events(ax, spans, [r["time"] for r in log.replans], log.fell_at)
     _finish(fig, axes, title)
     return _save(fig, path, dpi)
 
@@ -387,7 +424,10 @@ def plot_walk_footprints(
     dpi: int = 120,
 ) -> pathlib.Path:
     """Top view of a closed-loop walk (the paper's Figs. 6, 8, 10): footprints, ZMP
-    reference, measured ZMP and COM paths; the COM where the walk replanned is marked."""
+    reference, measured ZMP and COM paths; the COM where the walk replanned is marked.
+    ``plan``: the plan walked (``footsteps()``, ``foot_length``, ``foot_width``); ``log``: a
+    walk in any form :func:`gzmp.viewer.load` reads."""
+    log = _walk(log)
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     ax = fig.subplots()
     handles: list[Any] = _draw_feet(ax, plan)
@@ -399,7 +439,7 @@ def plot_walk_footprints(
     handles.append(line)
     (line,) = ax.plot(*np.asarray(log["com"])[:, :2].T, **_COM)
     handles.append(line)
-    replans = log.get("replans", ())
+    replans = log.replans
     if replans:
         at = np.searchsorted(np.asarray(log["t"]), [r["time"] for r in replans])
         at = np.minimum(at, len(log["t"]) - 1)
@@ -471,3 +511,43 @@ def plot_sweep(
     fell_text = ", ".join(f"{f:.0%}" for f in fell)
     fig.suptitle(title or f"sweep over {key}: {n} runs per value; fell: {fell_text}")
     return _save(fig, path, dpi)
+
+
+# the figures of one walk beyond the paper's live in gzmp.walk_figures (it draws on the helpers
+# above); these load it on first use
+
+
+def plot_overview(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """One figure of a walk (:func:`gzmp.walk_figures.plot_overview`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_overview(walk, path, title, dpi=dpi)
+
+
+def plot_contacts(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """Each foot's contact forces and CoP (:func:`gzmp.walk_figures.plot_contacts`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_contacts(walk, path, title, dpi=dpi)
+
+
+def plot_joints(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """Every joint against its limits (:func:`gzmp.walk_figures.plot_joints`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_joints(walk, path, title, dpi=dpi)
+
+
+def plot_swing(
+    walk: Any, path: str | os.PathLike[str], title: str | None = None, *, dpi: int = 100
+) -> pathlib.Path:
+    """The swing feet's tracking (:func:`gzmp.walk_figures.plot_swing`)."""
+    from gzmp import walk_figures
+
+    return walk_figures.plot_swing(walk, path, title, dpi=dpi)
