@@ -258,8 +258,8 @@ pub fn control_robots() -> Vec<ControlRobot> {
     let g1 = RobotDescription {
         left_foot: "left_ankle_roll_link".into(),
         right_foot: "right_ankle_roll_link".into(),
-        sole_offset: [nalgebra::Vector3::new(0.035, 0.0, -0.035); 2],
-        sole_size: [0.17, 0.06],
+        sole_offset: Some([nalgebra::Vector3::new(0.035, 0.0, -0.035); 2]),
+        sole_size: Some([0.17, 0.06]),
         base: Some("pelvis".into()),
         posture: posture(&[
             ("left_hip_pitch_joint", -0.3),
@@ -279,7 +279,7 @@ pub fn control_robots() -> Vec<ControlRobot> {
     let talos = RobotDescription {
         left_foot: "left_sole_link".into(),
         right_foot: "right_sole_link".into(),
-        sole_size: [0.21, 0.13],
+        sole_size: Some([0.21, 0.13]),
         base: Some("base_link".into()),
         posture: posture(&[
             ("arm_left_1_joint", 0.25847),
