@@ -121,13 +121,13 @@ def ankle_limit(cfg: config.Config, plan: Any, t: float, angle: float) -> dict[s
     """The ankle limit of a push along ``angle`` [rad] at ``t`` [s] of ``plan``: the distance
     ``d_m`` from the planned ZMP to the farthest CoP the support allows (single support: the
     stance sole and the stance leg's effort limits; double support: the hull of both soles),
-    ``limit_ns`` = M ω d [N·s], ``binding`` ("sole", "effort" or "support polygon") and
+    ``limit_ns`` = M ω d [N·s], ``binding`` ("sole", "effort" or "both soles") and
     ``stance`` ("left", "right" or "double")."""
     dt = cfg.generator.dt
     stance = str(plan.phases(dt)[min(round(t / dt), plan.samples(dt) - 1)])
     origin = plan.zmp_reference(dt, min(round(t / dt), plan.samples(dt) - 1))[0]
     d = polygon_reach(plan.support_polygon(t), origin, angle)
-    binding = "support polygon" if stance == "double" else "sole"
+    binding = "both soles" if stance == "double" else "sole"
     if stance != "double":
         held = effort_reach(cfg, angle, stance, d)
         if held < d - 1e-9:

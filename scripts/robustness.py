@@ -218,7 +218,7 @@ def robot_map(args: argparse.Namespace) -> dict[str, Any]:
     stepping = [modes[s.strip()] for s in args.stepping.split(",")]
     directions = [d.strip() for d in args.directions.split(",")]
     phases = [p.strip() for p in args.phases.split(",")]
-    reused = json.loads(pathlib.Path(args.reuse).read_text())["rows"] if args.reuse else []
+    earlier = json.loads(pathlib.Path(args.reuse).read_text()) if args.reuse else {}
     key = ("stepping", "phase", "direction", "start", "duration")
     cases: list[dict[str, Any]] = []
     for s in stepping:
@@ -245,16 +245,24 @@ def robot_map(args: argparse.Namespace) -> dict[str, Any]:
                         "ceiling": args.ceiling,
                     }
                 )
-    kept = [r for r in reused if any(all(r[k] == c[k] for k in key) for c in cases)]
+    # an earlier map's rows of the same pushes are kept (any stepping mode), not walked again
+    kept = [
+        r
+        for r in earlier.get("rows", [])
+        if r["start"] == windows[r["phase"]] and r["duration"] == duration
+    ]
     todo = [c for c in cases if not any(all(r[k] == c[k] for k in key) for r in kept)]
     t0 = time.perf_counter()
     rows = list(kept)
+    walked = sorted({c["stepping"] for c in todo})
+    base = [b for b in earlier.get("baseline", []) if b["stepping"] not in walked]
     with multiprocessing.Pool(args.workers) as pool:
-        base = pool.map(
+        new = pool.map(
             _baseline_task,
-            [{"spec": args.robot, "n_steps": args.n_steps, "stepping": s} for s in stepping],
+            [{"spec": args.robot, "n_steps": args.n_steps, "stepping": s} for s in walked],
         )
-        for b in base:
+        base += new
+        for b in new:
             if not b["survived"]:
                 raise SystemExit(
                     f"{name}: the walk without a push does not survive "
@@ -283,16 +291,17 @@ def robot_map(args: argparse.Namespace) -> dict[str, Any]:
         "resolution_ns": args.resolution,
         "baseline": base,
         "rows": rows,
-        "seconds": time.perf_counter() - t0,
-        "workers": args.workers,
-        "command": " ".join(["python", *sys.argv]),
-    }
+        "runs": [*earlier.get("runs", []), {
+            "command": " ".join(["python", *sys.argv]), "walked": len(todo),
+            "seconds": time.perf_counter() - t0, "workers": args.workers,
+        }],
+    }  # fmt: skip
     (out / "map.json").write_text(json.dumps(result, indent=2) + "\n")
     md = map_table(result)
     (out / "map.md").write_text(md + "\n")
     map_figure(result, out / "map.png")
     print(md)
-    print(f"{result['seconds']:.0f} s on {args.workers} workers; {out}")
+    print(f"{result['runs'][-1]['seconds']:.0f} s on {args.workers} workers; {out}")
     return result
 
 
@@ -306,7 +315,7 @@ def map_table(result: dict[str, Any]) -> str:
     head, rule = ["push"], ["---"]
     for p in phases:
         at = result["push"]["start_s"][p]
-        head.append(f"{p} support ({at:.2f} s): ankle limit M ω d")
+        head.append(f"{p} support ({at:g} s): limit M ω d")
         head += [("with" if s else "without") + " stepping" for s in modes]
         rule += ["---"] * (1 + len(modes))
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(rule) + "|"]
@@ -357,9 +366,7 @@ def map_figure(result: dict[str, Any], path: pathlib.Path) -> None:
             v = [r["limit_ns"] for r in rs] + [rs[0]["limit_ns"]]
             ax.plot(a, v, "k--", linewidth=1.0, label="limit M ω d")
         at = result["push"]["start_s"][p]
-        ax.set_title(
-            f"{p} support: push at {at:.2f} s for {result['push']['duration_s']} s", pad=18
-        )
+        ax.set_title(f"{p} support: push at {at:g} s for {result['push']['duration_s']} s", pad=18)
         ax.set_theta_zero_location("N")  # forward up, +y (left) to the left
         ax.set_xticks(
             [a % (2 * math.pi) for a in ROBOT_DIRECTIONS.values()],

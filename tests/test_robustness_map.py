@@ -143,3 +143,9 @@ def test_a_push_map_on_biped12_brackets_the_largest_survived_push(tmp_path: path
         kept, fell = _walk(cfg, r, lo), _walk(cfg, r, hi)
         assert not kept.fell and kept.metrics["simulated_s"] >= plan.duration - 2 * dt
         assert fell.fell, (r["phase"], r["direction"], hi)
+    # --reuse keeps the rows: nothing is walked again, the table is the same
+    again = tmp_path / "again"
+    assert robustness.main([*argv[:-1], str(again), "--reuse", str(out / "map.json")]) == 0
+    rerun = json.loads((again / "map.json").read_text())
+    assert rerun["rows"] == rows and [r["walked"] for r in rerun["runs"]] == [4, 0]
+    assert (again / "map.md").read_text() == table
