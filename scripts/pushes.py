@@ -20,7 +20,7 @@ from gzmp.errors import GzmpError
 
 def walk_survives(cfg: config.Config) -> dict[str, Any]:
     """Walks ``cfg``: ``survived`` (no fall, the end of the plan reached), ``reason`` (why not,
-    else None), ``wall_s``."""
+    else None), ``replans`` (the walk's replans: steps moved by stepping), ``wall_s``."""
     t0 = time.perf_counter()
     try:
         m = walking.run(cfg).metrics
@@ -28,12 +28,18 @@ def walk_survives(cfg: config.Config) -> dict[str, Any]:
         return {
             "survived": False,
             "reason": f"{type(e).__name__}: {e}",
+            "replans": None,
             "wall_s": time.perf_counter() - t0,
         }
     reason = m["stop_reason"] if m["fell"] else None
     if reason is None and m["simulated_s"] < m["planned_s"] - 1.5 * cfg.walk.sim_dt:
         reason = m["stop_reason"] or f"stopped at {m['simulated_s']:.3f} of {m['planned_s']} s"
-    return {"survived": reason is None, "reason": reason, "wall_s": time.perf_counter() - t0}
+    return {
+        "survived": reason is None,
+        "reason": reason,
+        "replans": len(m.get("replans", [])),
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def bisect(

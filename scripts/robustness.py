@@ -187,6 +187,7 @@ def _map_task(task: dict[str, Any]) -> dict[str, Any]:
                     "force_n": w["x"] / d,
                     "survived": w["survived"],
                     "reason": w["reason"],
+                    "replans": w["replans"],
                     "wall_s": w["wall_s"],
                 }
                 for w in found["walks"]
@@ -211,7 +212,10 @@ def robot_map(args: argparse.Namespace) -> dict[str, Any]:
     start, duration = PROTOCOLS.get(name, (None, DEFAULT_DURATION))
     start = args.start if args.start is not None else start
     duration = args.duration if args.duration is not None else duration
-    windows = push_windows(plan, start, duration)
+    try:
+        windows = push_windows(plan, start, duration)
+    except ValueError as e:
+        raise SystemExit(f"{args.robot}: {e} (--start)") from None
     out = pathlib.Path(args.out or f"results/robustness_{name}")
     out.mkdir(parents=True, exist_ok=True)
     modes = {"off": False, "on": True}
