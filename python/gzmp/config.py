@@ -29,7 +29,7 @@ predicted)::
     feedback = "off"                 # "off", "raw" (the paper) or "filtered"
     push = { force = 5.0, angle = 0.0, start = 2.5, end = 2.8 }
     disturbance = { amplitude = 8.0, period = 0.005, probability = 0.5, seed = 0 }
-    stepping = false                 # capture-point stepping (gzmp.replanning)
+    stepping = false                 # step adaptation from the measured DCM (gzmp.Walker)
 
     [controller]                     # overrides of gzmp.controller_defaults()
     com_weight = 10.0
@@ -234,7 +234,9 @@ class WalkConfig:
     foot_contact: str = "sole"  # "sole": boxes of the robot's sole size; "urdf": its foot shapes
     collisions: str = _WALK["collisions"]  # the rest of the robot vs the ground: "none", "all"
     effort_limit: str = _WALK["effort_limit"]  # torque beyond the effort: clamp, error, ignore
-    stepping: bool = False  # capture-point stepping: move the next foothold to catch a push
+    stepping: bool = False  # adapt the next step (place, time) to the measured DCM after a push
+    # overrides of gzmp.defaults()["stepping"] (dead_band, threshold, min_swing, rebase, ...)
+    stepping_settings: dict[str, Any] = field(default_factory=dict)
     prediction_passes: int = _WALK["prediction_passes"]  # most predictions of the fixed point
     prediction_tolerance: float = _WALK["prediction_tolerance"]  # [m] it settles below this
     prediction_lead_in: float = _WALK["prediction_lead_in"]  # [s] a replan's on the path walked

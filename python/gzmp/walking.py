@@ -44,7 +44,7 @@ FORMAT_VERSION = 2
 
 
 def _replans(config: Config) -> bool:
-    return bool(config.plan is not None and config.plan.replan) or config.walk.stepping
+    return bool(config.plan is not None and config.plan.replan)
 
 
 def _replannable(plan: Any, config: Config) -> Any:
@@ -91,9 +91,21 @@ def walker_parts(config: Config, *, replannable: bool | None = None) -> dict[str
         "com_height": g.com_height,
         "dt": w.sim_dt,
         "controller": controller_overrides(cfg),
-        "settings": w.walker_settings(),
+        "settings": _walker_settings(cfg),
         "plan": plan,
     }
+
+
+def _walker_settings(cfg: Config) -> dict[str, Any]:
+    """The Walker's settings of ``cfg``: its ``[walk]`` ones, and with ``stepping`` the step
+    adaptation's region — the robot's step limits as a box in the stance foot's frame (the
+    ellipse's corners are not cut here) — over ``gzmp.defaults()["stepping"]``."""
+    settings = cfg.walk.walker_settings()
+    if cfg.walk.stepping:
+        limits = cfg.step_limits()
+        region = {k: getattr(limits, k) for k in ("forward", "backward", "outward", "inward")}
+        settings["stepping"] = {**cfg.walk.stepping_settings, **region}
+    return settings
 
 
 def simulator(config: Config) -> Simulator:
@@ -515,11 +527,12 @@ def run(
     A fall ends the walk (``walk.fell``, ``walk.metrics["fell_at_s"]``, ``["stop_reason"]``), or
     is raised as :class:`gzmp.errors.RobotFellError` with ``raise_on_fall``. The walk replans
     (:class:`gzmp.replanning.Replanner`: footstep placement in Python, the new tail's momentum
-    predicted by the Walker in Rust) at the times of ``[plan] replan``, whenever
-    ``replan(state, replanner)`` returns a target ``(x, y, yaw)`` or footholds ``(M, 3)``, and
-    with ``[walk] stepping`` to catch pushes. ``progress``: a bar on stderr (None: when stderr is
+    predicted by the Walker in Rust) at the times of ``[plan] replan`` and whenever
+    ``replan(state, replanner)`` returns a target ``(x, y, yaw)`` or footholds ``(M, 3)``; with
+    ``[walk] stepping`` the Walker adapts its next step to the measured DCM (in Rust).
+    ``progress``: a bar on stderr (None: when stderr is
     a terminal)."""
-    from gzmp.replanning import Replanner, Stepping
+    from gzmp.replanning import Replanner
 
     cfg = config.experiment()
     replanning = _replans(cfg) or replan is not None
@@ -535,7 +548,7 @@ def run(
         replanner = Replanner(
             parts["robot"], parts["plan"], parts["generator"], cfg.walk.sim_dt,
             cfg.step_limits(), schedule=[(e["at"], e["target"]) for e in cfg.plan.replan],
-            callback=replan, stepping=Stepping() if cfg.walk.stepping else None,
+            callback=replan,
         )  # fmt: skip
     bar, report = _progress(progress, cfg.name)
     try:

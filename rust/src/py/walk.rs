@@ -17,6 +17,7 @@ use crate::dynamics::STANDARD_GRAVITY;
 use crate::pattern::{GeneratorConfig, ModelKind, DEFAULT_PREVIEW_TIME};
 use crate::sim::{Collisions, EffortLimit, SimSettings};
 use crate::walk::options::{WalkSimulation, DEFAULT_CUTOFF};
+use crate::walk::stepping::Stepping;
 use crate::walk::support::MAX_VERTICES;
 use crate::walk::{
     FootPlan, PlanTail, Polygon, Replanner, WalkLog, WalkSettings, WalkState, Walker, ZmpFeedback,
@@ -187,6 +188,7 @@ pub fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>, at: TailAt) -> PyResult
                 state: rebase,
                 reason,
                 zmp_ref,
+                footsteps: Some(plan),
             });
         }
         let zmp = plan
@@ -216,6 +218,7 @@ pub fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>, at: TailAt) -> PyResult
             state: rebase,
             reason,
             zmp_ref,
+            footsteps: None,
         });
     }
     let item = |name: &str| -> PyResult<Bound<'_, PyAny>> {
@@ -240,7 +243,80 @@ pub fn plan_tail(py: Python<'_>, obj: &Bound<'_, PyAny>, at: TailAt) -> PyResult
         state: rebase,
         reason,
         zmp_ref,
+        footsteps: None,
     })
+}
+
+/// Step adaptation settings from a dict with `defaults()["stepping"]`'s keys and the step
+/// region (`forward`, `backward`, `outward`, `inward` [m]); unknown keys are refused.
+fn stepping_settings(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Stepping> {
+    let mut s = Stepping::default();
+    for (key, value) in d.iter() {
+        let key: String = key
+            .extract()
+            .map_err(|_| invalid(py, "stepping setting keys must be strings".into()))?;
+        if key == "rebase" || key == "preview_footholds" {
+            let flag = value.extract().map_err(|_| {
+                invalid(
+                    py,
+                    format!("stepping setting {key:?} must be True or False"),
+                )
+            })?;
+            if key == "rebase" {
+                s.rebase = flag;
+            } else {
+                s.preview_footholds = flag;
+            }
+            continue;
+        }
+        let x: f64 = value
+            .extract()
+            .map_err(|_| invalid(py, format!("stepping setting {key:?} must be a number")))?;
+        match key.as_str() {
+            "forward" => s.region.forward = x,
+            "backward" => s.region.backward = x,
+            "outward" => s.region.outward = x,
+            "inward" => s.region.inward = x,
+            "dead_band" => s.dead_band = x,
+            "threshold" => s.threshold = x,
+            "min_swing" => s.min_swing = x,
+            "max_delay" => s.max_delay = x,
+            "ankle_share" => s.ankle_share = x,
+            "max_speed" => s.max_speed = x,
+            "weight_foothold" => s.weights.foothold = x,
+            "weight_timing" => s.weights.timing = x,
+            "weight_offset" => s.weights.offset = x,
+            other => {
+                return Err(invalid(
+                    py,
+                    format!(
+                        "unknown stepping setting {other:?}; known: forward, backward, outward, \
+                         inward, dead_band, threshold, min_swing, max_delay, preview_footholds, rebase, ankle_share, max_speed, \
+                         weight_foothold, weight_timing, weight_offset"
+                    ),
+                ))
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// `defaults()["stepping"]`: the step adaptation's own settings (the region is the robot's).
+fn stepping_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let s = Stepping::default();
+    let d = PyDict::new(py);
+    d.set_item("dead_band", s.dead_band)?;
+    d.set_item("threshold", s.threshold)?;
+    d.set_item("min_swing", s.min_swing)?;
+    d.set_item("max_delay", s.max_delay)?;
+    d.set_item("preview_footholds", s.preview_footholds)?;
+    d.set_item("rebase", s.rebase)?;
+    d.set_item("ankle_share", s.ankle_share)?;
+    d.set_item("max_speed", s.max_speed)?;
+    d.set_item("weight_foothold", s.weights.foothold)?;
+    d.set_item("weight_timing", s.weights.timing)?;
+    d.set_item("weight_offset", s.weights.offset)?;
+    Ok(d)
 }
 
 fn gains_from(py: Python<'_>, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<TaskGains> {
@@ -382,6 +458,7 @@ pub fn py_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     walk.set_item("collisions", collisions_name(ws.collisions))?;
     walk.set_item("effort_limit", effort_name(ws.effort_limit))?;
     out.set_item("walk", walk)?;
+    out.set_item("stepping", stepping_defaults(py)?)?;
     out.set_item("controller", py_controller_defaults(py)?)?;
     Ok(out)
 }
@@ -430,6 +507,21 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
             "fall_height_ratio" => w.fall.height_ratio = number(&key, &value)?,
             "fall_tilt" => w.fall.tilt = number(&key, &value)?,
             "fall_links" => w.fall.links = flag(&key, &value)?,
+            "stepping" => {
+                w.stepping = if value.is_none() {
+                    None
+                } else {
+                    let d = value.cast::<PyDict>().map_err(|_| {
+                        invalid(
+                            py,
+                            "walk setting \"stepping\" must be None or a dict of stepping \
+                             settings"
+                                .into(),
+                        )
+                    })?;
+                    Some(stepping_settings(py, d)?)
+                }
+            }
             "outside_support_limit" => {
                 w.fall.support_limit = if value.is_none() {
                     None
@@ -444,7 +536,7 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
                         "unknown walk setting {other:?}; known: predicted, feedback, cutoff, \
                          single_support_only, prediction_tolerance, prediction_passes, \
                          prediction_lead_in, prediction_blend, initial_penetration, \
-                         fall_height_ratio, fall_tilt, fall_links, outside_support_limit"
+                         fall_height_ratio, fall_tilt, fall_links, outside_support_limit, stepping"
                     ),
                 ))
             }

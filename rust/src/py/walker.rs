@@ -9,6 +9,7 @@ use super::arrays::{to_rows, to_vector};
 use super::controller::{PyControlOutput, PyTargets};
 use super::errors::{guarded, guarded_detached, in_use, raise_internal};
 use super::generator::{array, PyGenerator};
+use super::plan::PyPlan;
 use super::robot::PyRobot;
 use super::trajectory::PyPatternSample;
 use super::walk::{controller_settings, foot_plan, plan_tail, walk_settings, TailAt};
@@ -78,15 +79,24 @@ impl PyWalker {
         let settings = walk_settings(py, settings)?;
         let shared = robot.borrow().shared();
         let gains = generator.shared_gains();
+        let footsteps = plan
+            .bind(py)
+            .cast::<PyPlan>()
+            .ok()
+            .map(|p| p.get().shared());
         let walker = guarded_detached(py, move || {
-            Walker::new(
+            let walker = Walker::new(
                 shared,
                 Generator::from_gains(gains),
                 controller,
                 plan_arrays,
                 settings,
                 dt,
-            )
+            )?;
+            match footsteps {
+                Some(f) => walker.with_footsteps(f),
+                None => Ok(walker),
+            }
         })?;
         Ok(Self {
             inner: Mutex::new(walker),
@@ -338,11 +348,16 @@ impl PyWalker {
     /// The plan walked (a plan object of `gzmp`, the last one replanned; None for
     /// `from_arrays` without one).
     #[getter]
-    fn plan(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plan
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone_ref(py)
+    fn plan(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let slot = self.plan.lock().unwrap_or_else(|e| e.into_inner());
+        // a step adaptation replans in Rust: the Plan in force is the walker's
+        let adapted = self.lock(py)?.footsteps().cloned();
+        if let (Some(plan), Ok(held)) = (adapted, slot.bind(py).cast::<PyPlan>()) {
+            if !std::sync::Arc::ptr_eq(&plan, &held.get().shared()) {
+                return Ok(Py::new(py, PyPlan::from_shared(plan))?.into_any());
+            }
+        }
+        Ok(slot.clone_ref(py))
     }
 
     /// The ZMP reference in force, (N_g, 2) [m].
@@ -418,7 +433,7 @@ impl PyWalker {
             inner: Mutex::new(w),
             robot: self.robot.clone_ref(py),
             config: self.config.clone_ref(py),
-            plan: Mutex::new(self.plan(py)),
+            plan: Mutex::new(self.plan(py)?),
         })
     }
 

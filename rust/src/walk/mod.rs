@@ -10,6 +10,7 @@
 //! * [`support`]: the support polygon and the distance to its edge.
 //! * [`reach`]: a plan checked against the robot's kinematics.
 //! * [`replan`]: new footsteps mid-walk (plan tails, the replanner hook).
+//! * [`adapt`], [`stepping`]: the next step adapted in place and time from the measured DCM.
 
 pub mod adapt;
 pub mod fall;
@@ -20,6 +21,7 @@ pub mod plan;
 pub mod reach;
 pub mod replan;
 pub mod run;
+pub mod stepping;
 pub mod support;
 pub mod walker;
 

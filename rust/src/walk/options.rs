@@ -93,6 +93,8 @@ pub struct WalkSettings {
     pub initial_penetration: f64,
     /// Fall criteria of the closed loop.
     pub fall: FallSettings,
+    /// Step adaptation from the measured DCM ([`super::stepping`]); none: the plan's steps.
+    pub stepping: Option<super::stepping::Stepping>,
 }
 
 impl Default for WalkSettings {
@@ -103,6 +105,7 @@ impl Default for WalkSettings {
             prediction: PredictionSettings::default(),
             initial_penetration: 1e-4,
             fall: FallSettings::default(),
+            stepping: None,
         }
     }
 }
@@ -132,6 +135,9 @@ impl WalkSettings {
                     "the feedback cut-off must be positive, got {cutoff}"
                 ));
             }
+        }
+        if let Some(stepping) = &self.stepping {
+            stepping.validate()?;
         }
         self.prediction.validate()
     }

@@ -8,6 +8,8 @@
 //! re-base the pattern state (capture-point stepping: the pattern restarts from where the robot
 //! is). Every replan is logged ([`ReplanEvent`]).
 
+use std::sync::Arc;
+
 use super::plan::{FootPlan, WalkPlan};
 use crate::error::Result;
 use crate::invalid;
@@ -58,6 +60,9 @@ pub struct PlanTail {
     pub state: Option<Vec<f64>>,
     /// Why (logged).
     pub reason: String,
+    /// The footstep plan the tail was sampled from (from its `start`), if any: the walk's
+    /// step adaptation adapts it.
+    pub footsteps: Option<Arc<crate::plan::Plan>>,
 }
 
 /// One replan taken by the loop.

@@ -37,6 +37,9 @@ use super::options::WalkSettings;
 use super::plan::WalkPlan;
 use super::reach;
 use super::replan::{PlanTail, ReplanEvent, WalkState};
+use super::stepping::{adaptation, shifted_rows, Dcms};
+use crate::pattern::layout::StateLayout;
+use crate::plan::Plan;
 
 /// Where the walk's time went [s] (wall clock, accumulated since the walker was made).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -80,6 +83,7 @@ pub struct Walker {
     generator: Generator,
     controller: Controller,
     plan: WalkPlan,
+    footsteps: Option<Arc<Plan>>,
     known: Option<Known>,
     settings: WalkSettings,
     ratio: usize,
@@ -257,6 +261,7 @@ impl Walker {
             generator,
             controller,
             plan,
+            footsteps: None,
             known,
             settings,
             ratio,
@@ -272,6 +277,27 @@ impl Walker {
             timing,
             prediction,
         })
+    }
+
+    /// This walk with the footstep plan its [`WalkPlan`] was sampled from (at the walker's
+    /// periods, from t = 0): what the step adaptation adapts. Checked against the samples.
+    pub fn with_footsteps(mut self, footsteps: Arc<Plan>) -> Result<Self> {
+        let gen_dt = self.generator.gains().config.dt;
+        let n = footsteps.samples(gen_dt)?;
+        if n != self.plan.len() {
+            return Err(invalid!(
+                "the footstep plan has {n} samples of {gen_dt} s, the walk's plan {}: give the \
+                 plan the walk was sampled from",
+                self.plan.len()
+            ));
+        }
+        self.footsteps = Some(footsteps);
+        Ok(self)
+    }
+
+    /// The footstep plan in force (adapted and replanned), if the walk was given one.
+    pub fn footsteps(&self) -> Option<&Arc<Plan>> {
+        self.footsteps.as_ref()
     }
 
     /// The robot walked.
@@ -380,6 +406,12 @@ impl Walker {
     /// the first ZMP reference with the plan queued, the controller's integrals cleared and its
     /// posture set to q, the feedback filter emptied, time 0. Bad input changes nothing.
     pub fn start(&mut self, q: &[f64], v: &[f64]) -> Result<()> {
+        if self.settings.stepping.is_some() && self.footsteps.is_none() {
+            return Err(invalid!(
+                "a walk that adapts its steps needs its footstep plan (a gzmp.Plan; \
+                 Walker::with_footsteps)"
+            ));
+        }
         check_state(&self.robot, q, v)?;
         let mut generator = self.generator.clone();
         let nx = generator.gains().nx;
@@ -491,6 +523,9 @@ impl Walker {
         let done = self.done();
         let n = if done { self.len() - 1 } else { self.n };
         if !done && n.is_multiple_of(self.ratio) {
+            if self.settings.stepping.is_some() && self.plan.single_support(n) {
+                self.adapt(q, v)?;
+            }
             let started = Instant::now();
             let single = self.plan.single_support(n);
             self.sample = Some(self.generator.step(feedback.value(single))?);
@@ -636,26 +671,18 @@ impl Walker {
             tail.ham_known = Some(settled.ham);
             tail.ham_known_rate = Some(settled.ham_rate);
         }
-        let m = tail.zmp_ref.len();
-        let reference = tail.zmp_ref.clone();
-        let offset = tail.zmp_offset.clone();
+        if tail.footsteps.is_none() && self.settings.stepping.is_some() {
+            return Err(invalid!(
+                "a walk that adapts its steps replans with a footstep plan (a gzmp.Plan), not \
+                 with sampled arrays"
+            ));
+        }
+        let footsteps = tail.footsteps.clone();
         let nx = self.generator.gains().nx;
         plan.splice(tail, current, ratio, nx)?;
         if !self.settings.predicted {
             self.check_tail(&plan, start, rebase.as_deref())?;
         }
-        let mut generator = self.generator.clone();
-        let online = generator.online_mut();
-        if let Some(x) = &rebase {
-            let error_sum = online.error_sum();
-            online.reset(Some(x), error_sum, false)?;
-        }
-        online.replace(start - current, &reference, offset.as_deref())?;
-        online.truncate(start - current + m);
-        // Commit.
-        self.plan = plan;
-        self.known = known;
-        self.generator = generator;
         let event = ReplanEvent {
             time,
             sample: current,
@@ -663,10 +690,135 @@ impl Walker {
             rebased: rebase.is_some(),
             reason,
         };
-        self.replans.push(event.clone());
+        self.commit(plan, footsteps, known, rebase.as_deref(), event.clone())?;
         self.timing.prediction += prediction_time;
         self.timing.replan += started.elapsed().as_secs_f64() - prediction_time;
         Ok(event)
+    }
+
+    /// Makes `plan` (spliced from `event.start` on) the walk's: the generator previews its ZMP
+    /// reference and known offset from there (re-based on `rebase` first), and the replan is
+    /// recorded. Nothing changes on error.
+    fn commit(
+        &mut self,
+        plan: WalkPlan,
+        footsteps: Option<Arc<Plan>>,
+        known: Option<Known>,
+        rebase: Option<&[f64]>,
+        event: ReplanEvent,
+    ) -> Result<()> {
+        let (current, start) = (self.next_sample(), event.start);
+        let mut generator = self.generator.clone();
+        let online = generator.online_mut();
+        if let Some(x) = rebase {
+            let error_sum = online.error_sum();
+            online.reset(Some(x), error_sum, false)?;
+        }
+        let offset = plan.zmp_offset.as_ref().map(|d| &d[start..]);
+        online.replace(start - current, &plan.zmp_ref[start..], offset)?;
+        online.truncate(plan.len() - current);
+        self.plan = plan;
+        self.footsteps = footsteps;
+        self.known = known;
+        self.generator = generator;
+        self.replans.push(event);
+        Ok(())
+    }
+
+    /// The step adaptation at the generator sample about to be consumed, from the measured
+    /// state (q, v) ([`super::stepping`]): the footstep plan replanned, its tail from this
+    /// sample on sampled and spliced in, the known momentum shifted with the touchdown, the
+    /// pattern re-based on the measured COM when the settings say so.
+    fn adapt(&mut self, q: &[f64], v: &[f64]) -> Result<()> {
+        let (Some(settings), Some(footsteps)) = (self.settings.stepping, self.footsteps.clone())
+        else {
+            return Ok(());
+        };
+        let started = Instant::now();
+        let config = &self.generator.gains().config;
+        let (gen_dt, z_c, g) = (config.dt, config.com_height, config.gravity);
+        let omega = (g / z_c).sqrt();
+        let layout = self.generator.gains().layout;
+        let [r, rd, rdd] = [layout.com, layout.com_vel, layout.com_acc].map(StateLayout::pair);
+        let model = &self.robot.model;
+        velocities(model, &mut self.data, q, v);
+        let (h, c) = centroidal_momentum(model, &self.data);
+        let cd = h.lin / model.mass();
+        let x = self.generator.online().state();
+        let dcm = Dcms {
+            measured: [c.x + cd.x / omega, c.y + cd.y / omega],
+            pattern: [0, 1].map(|a| x[r[a]] + x[rd[a]] / omega),
+        };
+        let k = self.next_sample();
+        let t = k as f64 * gen_dt;
+        let swinging = footsteps.phase_at(t).swinging;
+        let swing_at = swinging.map_or([0.0; 2], |j| {
+            let p = &self.plan.feet[footsteps.footsteps()[j].side.index()].position[self.n];
+            [p[0], p[1]]
+        });
+        let Some(a) = adaptation(&settings, &footsteps, t, gen_dt, omega, &dcm, swing_at)? else {
+            self.timing.replan += started.elapsed().as_secs_f64();
+            return Ok(());
+        };
+        let new = Arc::new(a.plan);
+        let old_touchdown = (footsteps.footsteps()[a.footstep].touchdown / gen_dt).round() as usize;
+        let shift = (a.touchdown / gen_dt).round() as isize - old_touchdown as isize;
+        let mut zmp_ref = new.zmp_reference(gen_dt, k)?;
+        let feet = new.feet(self.dt, k * self.ratio)?;
+        let m = zmp_ref.len();
+        if !settings.preview_footholds {
+            // the pattern keeps the nominal footholds (retimed): the controller's capture-point
+            // feedback, its ZMP clamped in the adapted support, brings the robot back to it
+            zmp_ref = shifted_rows(&self.plan.zmp_ref, k, old_touchdown, shift, m);
+        }
+        let carry = |rows: &Option<Vec<[f64; 2]>>| {
+            rows.as_ref()
+                .map(|rows| shifted_rows(rows, k, old_touchdown, shift, m))
+        };
+        let tail = PlanTail {
+            start: k,
+            zmp_offset: carry(&self.plan.zmp_offset),
+            ham_known: carry(&self.plan.ham_known),
+            ham_known_rate: carry(&self.plan.ham_known_rate),
+            zmp_ref,
+            feet,
+            state: None,
+            reason: a.reason.clone(),
+            footsteps: Some(new.clone()),
+        };
+        let known = self.known.as_ref().map(|old| {
+            let com = shifted_rows(&old.com, 0, old_touchdown, shift, k + m);
+            let nq = self.robot.model.nq;
+            let rows = old.q.len() / nq;
+            let mut q = Vec::with_capacity((k + m) * nq);
+            for j in 0..k + m {
+                let i = j.min(rows - 1);
+                q.extend_from_slice(&old.q[i * nq..(i + 1) * nq]);
+            }
+            Known { q, com }
+        });
+        let rebase = (settings.rebase && settings.preview_footholds).then(|| {
+            let mut state = x.to_vec();
+            for a in 0..2 {
+                let pos = [c.x, c.y][a];
+                state[rdd[a]] += g / z_c * (pos - state[r[a]]);
+                state[r[a]] = pos;
+                state[rd[a]] = [cd.x, cd.y][a];
+            }
+            state
+        });
+        let mut plan = self.plan.clone();
+        plan.splice(tail, k, self.ratio, layout.nx)?;
+        let event = ReplanEvent {
+            time: t,
+            sample: k,
+            start: k,
+            rebased: rebase.is_some(),
+            reason: a.reason,
+        };
+        self.commit(plan, Some(new), known, rebase.as_deref(), event)?;
+        self.timing.replan += started.elapsed().as_secs_f64();
+        Ok(())
     }
 
     /// `tail` (starting after `current`) with the plan's samples from `current` to its start
@@ -694,6 +846,7 @@ impl Walker {
             feet,
             state: tail.state,
             reason: tail.reason,
+            footsteps: tail.footsteps,
         }
     }
 

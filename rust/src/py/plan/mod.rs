@@ -46,6 +46,11 @@ impl PyPlan {
         self.plan.clone()
     }
 
+    /// Wraps a shared plan.
+    pub fn from_shared(plan: Arc<Plan>) -> Self {
+        Self { plan }
+    }
+
     /// Wraps a plan.
     pub fn wrap(plan: Plan) -> Self {
         Self {
