@@ -31,11 +31,16 @@ def walk_survives(cfg: config.Config) -> dict[str, Any]:
             "replans": None,
             "wall_s": time.perf_counter() - t0,
         }
-    reason = m["stop_reason"] if m["fell"] else None
-    if reason is None and m["simulated_s"] < m["planned_s"] - 1.5 * cfg.walk.sim_dt:
-        reason = m["stop_reason"] or f"stopped at {m['simulated_s']:.3f} of {m['planned_s']} s"
+    # The loop ends at the end of the walker's plan unless a fall or the caller stops it (a
+    # stop reason). A walk whose steps were adapted ends where its adapted plan does, which
+    # the Walk does not carry (its plan is the one it started with); one that was not adapted
+    # must also have walked its whole plan.
+    reason = m["stop_reason"]
+    if reason is None and not m.get("replans"):
+        if m["simulated_s"] < m["planned_s"] - 1.5 * cfg.walk.sim_dt:
+            reason = f"stopped at {m['simulated_s']:.3f} s of {m['planned_s']} s"
     return {
-        "survived": reason is None,
+        "survived": reason is None and not m["fell"],
         "reason": reason,
         "replans": len(m.get("replans", [])),
         "wall_s": time.perf_counter() - t0,
