@@ -88,11 +88,11 @@ def test_stepping_is_off_by_default_and_marks_its_replans():
     _, quiet = run("table_cart", n_steps=2)
     assert "replans" not in quiet
     log, m = run(
-        "table_cart", n_steps=5, push=40.0, push_start=2.5, push_end=2.6,
+        "table_cart", n_steps=5, push=70.0, push_start=2.5, push_end=2.6,
         **{"walk.stepping": True},
     )  # fmt: skip
     stepping = [r for r in log["replans"] if r["reason"].startswith("step adaptation")]
-    assert stepping, "a 40 N push moves the next foothold"
+    assert stepping, "a 70 N push moves the next foothold"
     assert stepping[0]["time"] >= 2.5
     assert not m["fell"], m["stop_reason"]
 

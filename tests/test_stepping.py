@@ -30,7 +30,7 @@ def test_no_push_adapts_no_step():
 
 
 def test_a_push_adapts_the_swing_and_the_walker_holds_the_adapted_plan():
-    cfg = _biped(push=60.0, push_start=2.5, push_end=2.6)
+    cfg = _biped(push=70.0, push_start=2.5, push_end=2.6)
     walker = gzmp.Walker(cfg)
     nominal = walker.plan
     sim = walking.simulator(cfg)
@@ -60,7 +60,7 @@ def test_a_push_adapts_the_swing_and_the_walker_holds_the_adapted_plan():
 
 
 def test_the_python_loop_equals_run_with_stepping():
-    cfg = _biped(n_steps=3, push=60.0, push_start=2.5, push_end=2.6)
+    cfg = _biped(n_steps=3, push=70.0, push_start=2.5, push_end=2.6)
     walk = walking.run(cfg)
     walker = gzmp.Walker(cfg)
     sim = walking.simulator(cfg)

@@ -39,8 +39,9 @@ pub struct Stepping {
     /// (its ZMP kept) when a step is adapted.
     pub rebase: bool,
     /// The share of the stance sole's half length (half width) the ankle may use to absorb
-    /// the DCM error before touchdown: only what the centre of pressure that far from the sole
-    /// centre cannot absorb is stepped (0: every error is stepped).
+    /// the DCM error before touchdown: a step is adapted only for an error that the centre of
+    /// pressure this far from the sole centre cannot absorb (0: every error beyond the dead
+    /// band).
     pub ankle_share: f64,
     /// The swing foot's fastest average speed to its new foothold [m/s]: a foothold lies
     /// within `max_speed` × the swing's time left of where the swing foot is.
@@ -63,7 +64,7 @@ impl Default for Stepping {
             max_delay: 0.25,
             preview_footholds: true,
             rebase: true,
-            ankle_share: 0.0,
+            ankle_share: 1.0,
             max_speed: 1.0,
         }
     }
@@ -174,20 +175,15 @@ pub fn adaptation(
     let p = stance.position;
     let sigma = (omega * left).exp();
     // what the ankle absorbs: with the CoP d off the sole centre until touchdown the error
-    // there shrinks by d (σ − 1), i.e. the error now by d (1 − 1/σ), per axis of the sole
+    // there shrinks by d (σ − 1), i.e. the error now by d (1 − 1/σ), per axis of the sole;
+    // a step is adapted (to the whole error) only when the error is beyond that
     let (c, s) = (stance.yaw.cos(), stance.yaw.sin());
     let local = [c * error[0] + s * error[1], -s * error[0] + c * error[1]];
     let [length, width] = plan.params().sole_size();
     let reach = [0.5 * length, 0.5 * width].map(|h| settings.ankle_share * h * (1.0 - 1.0 / sigma));
-    let stepped = [0, 1].map(|a| local[a].signum() * (local[a].abs() - reach[a]).max(0.0));
-    if stepped == [0.0, 0.0] {
+    if local[0].abs() <= reach[0] && local[1].abs() <= reach[1] {
         return Ok(None);
     }
-    let stepped = [
-        c * stepped[0] - s * stepped[1],
-        s * stepped[0] + c * stepped[1],
-    ];
-    let measured = [0, 1].map(|a| dcm.pattern[a] + stepped[a]);
     let nominal = NominalStep {
         foothold: swing.position,
         remaining: left,
@@ -222,7 +218,7 @@ pub fn adaptation(
         }
     };
     let step = adapt_step(
-        measured,
+        dcm.measured,
         p,
         p,
         stance.yaw,
@@ -248,15 +244,13 @@ pub fn adaptation(
     let new = plan.replanned(t, &poses, None, Some(touchdown), 0.0)?;
     let reason = format!(
         "step adaptation: {} foot by ({:+.0}, {:+.0}) mm, touchdown {:+.3} s (DCM error \
-         ({:+.0}, {:+.0}) mm, stepped ({:+.0}, {:+.0}) mm{})",
+         ({:+.0}, {:+.0}) mm{})",
         swing.side.name(),
         1e3 * moved[0],
         1e3 * moved[1],
         retimed,
         1e3 * error[0],
         1e3 * error[1],
-        1e3 * stepped[0],
-        1e3 * stepped[1],
         if step.saturated { ", saturated" } else { "" }
     );
     Ok(Some(Adaptation {
@@ -375,13 +369,23 @@ mod tests {
     fn a_forward_push_moves_the_foothold_forward_and_keeps_later_steps() {
         let (plan, settings) = (plan(), Stepping::default());
         let t = (mid_swing(&plan) / 0.005).round() * 0.005;
-        let dcm = Dcms {
+        // the sole's half length absorbs 100 mm × (1 − 1/σ) ≈ 50 mm of it: 40 mm is the ankle's
+        let ankle = Dcms {
             measured: [0.09, 0.05],
+            pattern: [0.05, 0.05],
+        };
+        assert!(
+            adaptation(&settings, &plan, t, 0.005, 3.5, &ankle, swing_at(&plan))
+                .unwrap()
+                .is_none()
+        );
+        let dcm = Dcms {
+            measured: [0.13, 0.05],
             pattern: [0.05, 0.05],
         };
         let a = adaptation(&settings, &plan, t, 0.005, 3.5, &dcm, swing_at(&plan))
             .unwrap()
-            .expect("a 40 mm DCM error is adapted");
+            .expect("an 80 mm DCM error is adapted");
         let old = &plan.footsteps()[a.footstep];
         let new = &a.plan.footsteps()[a.footstep];
         assert!(new.position[0] > old.position[0] + 0.02, "{new:?}");
