@@ -29,7 +29,7 @@ def g1(**overrides: object) -> config.Config:
 
 def foot_force_jump(cfg: config.Config, walk: Walk, window: float = 0.05) -> float:
     """The largest change of a foot's normal force within 10 ms, away (± ``window``) from the
-    stance changes, as a share of M g."""
+    stance changes — the soles' first touchdown at t = 0 among them —, as a share of M g."""
     t = np.asarray(walk.t)
     n = len(t)
     fz = np.asarray(walk.foot_wrench).reshape(n, 2, 6)[:, :, 2]
@@ -37,6 +37,7 @@ def foot_force_jump(cfg: config.Config, walk: Walk, window: float = 0.05) -> flo
     dt = t[1] - t[0]
     lag, half = round(0.01 / dt), round(window / dt)
     near = np.zeros(n, bool)
+    near[:half] = True  # the soles settle onto the ground
     for i in range(2):
         for k in np.flatnonzero(np.diff(contact[:, i].astype(int))):
             near[max(0, k - half) : k + half] = True
@@ -59,7 +60,7 @@ def test_g1_holds_a_forward_push_the_least_squares_controller_fell_from() -> Non
 @needs_erd
 @pytest.mark.slow
 def test_a_stance_hip_near_its_limit_does_not_chatter(tmp_path: pathlib.Path) -> None:
-    # G1's hip roll range narrowed to ±0.17 rad (its walk reaches −0.162 / +0.164): the stance
+    # G1's hip roll range narrowed to ±0.17 rad (its walk reaches about ±0.15–0.16): the stance
     # hip works 8 mm inside its limit, deep in the joint-limit task's 0.05 rad band. The
     # table-cart walk keeps its foot forces smooth; the limit task as a spring back to the
     # band's edge made the foot roll (0 ↔ 1400 N within 10 ms) and fell at 1.67 s.

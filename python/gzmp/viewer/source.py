@@ -552,23 +552,27 @@ def _plan_targets(record: WalkRecord) -> FloatArray:
 
 
 def _rebuilt_plan(record: WalkRecord) -> Any:
-    """A :class:`gzmp.planning.StepPlan` of the footholds walked with the configuration's
-    timing (lift-offs, where the log lacks them, a single support before each touchdown)."""
+    """A :class:`gzmp.Plan` of the footholds walked with the configuration's timing (lift-offs,
+    where the log lacks them, a single support before each touchdown)."""
     holds, cfg = record.footholds, record.config
     if holds is None or cfg is None or len(holds) < 2:
         return None
     p = {**_mapping(cfg.get("plan")), **record._cache.get("plan_timing", {})}
     try:
-        from gzmp.footsteps import Footsteps
-        from gzmp.planning import StepPlan
+        from gzmp._gzmp import Plan
 
         single = float(p.get("single_support", 0.85))
         lift = holds.liftoff.copy()
         guess = holds.time - single
         lift[2:] = np.where(np.isfinite(lift[2:]), lift[2:], guess[2:])
         size = record.robot().sole_size
-        return StepPlan(
-            steps=Footsteps(holds.position, holds.yaw, holds.side, holds.time, lift),
+        lift[:2] = np.nan
+        return Plan(
+            holds.position,
+            holds.yaw,
+            holds.side,
+            holds.time,
+            lift,
             single_support=single,
             double_support=float(p.get("double_support", 0.15)),
             start_duration=float(p.get("start_duration", 1.0)),

@@ -136,7 +136,29 @@ fn load(text: &str, dir: Option<&Path>, options: &UrdfOptions) -> Result<Model> 
         )));
     }
     let doc = xml::parse(text).map_err(bad)?;
-    build(&doc, dir, options)
+    let model = build(&doc, dir, options)?;
+    overflow_check(&model)?;
+    Ok(model)
+}
+
+/// Refuses a model whose numbers are finite one by one but not in products (an inertial or
+/// joint origin of 1e308 m): inverse dynamics at the neutral configuration, every joint moving
+/// at 1 rad/s (or m/s), must be finite.
+fn overflow_check(model: &Model) -> Result<()> {
+    use crate::dynamics::rnea::{rnea, Gravity};
+    let q = crate::dynamics::configuration::neutral(model);
+    let v = vec![1.0; model.nv];
+    let a = vec![0.0; model.nv];
+    let mut data = crate::dynamics::Data::new(model);
+    rnea(model, &mut data, &q, &v, &a, None, Gravity::Included);
+    if data.out.iter().all(|x| x.is_finite()) {
+        return Ok(());
+    }
+    Err(bad(
+        "the model's numbers must be finite in products too: inverse dynamics at the neutral \
+         configuration overflows (an inertial or joint origin, a mass or an inertia too large)"
+            .into(),
+    ))
 }
 
 fn pose(p: &Pose) -> Se3 {
