@@ -229,8 +229,14 @@ pub fn adaptation(
         (settings.min_swing, left * (1.0 + settings.max_delay)),
         &settings.weights,
     );
-    let touchdown = ((t + step.remaining) / gen_dt).round() * gen_dt;
-    let touchdown = touchdown.clamp(t + settings.min_swing.min(left), t + 1.5 * left);
+    // moved by whole generator periods within the bounds: the plan's length stays a whole
+    // number of generator periods (its samples at both periods agree)
+    let periods = |x: f64| (x - swing.touchdown) / gen_dt;
+    let lo = (periods(t + settings.min_swing.min(left)) - 1e-9)
+        .ceil()
+        .min(0.0);
+    let hi = (periods(t + 1.5 * left) + 1e-9).floor().max(0.0);
+    let touchdown = swing.touchdown + periods(t + step.remaining).round().clamp(lo, hi) * gen_dt;
     let moved = [
         step.foothold[0] - swing.position[0],
         step.foothold[1] - swing.position[1],
@@ -422,6 +428,37 @@ mod tests {
         let y = stance[1] - a.plan.footsteps()[a.footstep].position[1];
         assert!((y - settings.region.inward).abs() < 1e-9, "{y}");
         assert!(a.step.saturated);
+    }
+
+    #[test]
+    fn adapted_plans_stay_whole_generator_periods_long() {
+        let (plan, settings) = (plan(), Stepping::default());
+        let swing = &plan.footsteps()[2];
+        let (lift, land) = (swing.liftoff.unwrap(), swing.touchdown);
+        let mut adapted = 0;
+        for i in 0..40 {
+            // times through the swing, errors in every direction and size
+            let t = ((lift + (land - lift) * (0.05 + 0.02 * i as f64)) / 0.005).round() * 0.005;
+            let angle = 0.7 * i as f64;
+            let size = 0.05 + 0.01 * (i % 7) as f64;
+            let dcm = Dcms {
+                measured: [0.05 + size * angle.cos(), 0.05 + size * angle.sin()],
+                pattern: [0.05, 0.05],
+            };
+            if let Some(a) =
+                adaptation(&settings, &plan, t, 0.005, 3.5, &dcm, swing_at(&plan)).unwrap()
+            {
+                adapted += 1;
+                let (coarse, fine) = (
+                    a.plan.samples(0.005).unwrap(),
+                    a.plan.samples(0.001).unwrap(),
+                );
+                assert_eq!(5 * coarse, fine, "t = {t}, touchdown {}", a.touchdown);
+                let shift = (a.touchdown - land) / 0.005;
+                assert!((shift - shift.round()).abs() < 1e-9, "{shift}");
+            }
+        }
+        assert!(adapted > 10, "{adapted}");
     }
 
     #[test]
