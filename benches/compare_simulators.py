@@ -48,15 +48,26 @@ both. A cell *holds* when the run stays finite and the pelvis ends within 1 cm o
 height and 0.05 rad of upright; it *tips over* when it stays finite but does not (a weak PD on
 an unstable stance); it *diverged* when the simulation blew up (gzmp's error, MuJoCo's bad-qacc
 warning or a non-finite state).
+
+**Instructions per step** (``--callgrind``, repeatable on a loaded machine, unlike times): the
+same implicit-PD set-up at 1 solver iteration, 300 settling steps then ``--callgrind-steps``
+(200), everything counted by ``valgrind --tool=callgrind``: gzmp's ``Simulator::step_pd``
+inclusive in the Rust profiling bench ``benches/sim_profile.rs`` (build it first with ``cargo
+bench --bench sim_profile --no-run``; its robots are those above, from ``benches/common``),
+MuJoCo's ``mj_step`` inclusive in this script's own loop (``--mujoco-loop``, run under
+valgrind), both divided by the 500 steps. ``--upstream`` adds rapier's unpatched multibody.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import platform
 import re
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
@@ -317,6 +328,82 @@ def time_mujoco(robot: Robot, implicit: bool, steps: int, kp: Any, kd: Any) -> t
 
 
 # ---------------------------------------------------------------------------------------------
+# instructions per step (callgrind)
+
+SETTLE = 300
+
+
+def mujoco_loop(name: str, steps: int) -> None:
+    """The implicit-PD MuJoCo loop that ``--callgrind`` runs under valgrind."""
+    import mujoco
+
+    robot = ROBOTS[name]()
+    model = mujoco_model(robot, True, robot.kp, robot.kd)
+    data = mujoco_data(model, robot.q0)
+    for _ in range(SETTLE + steps):
+        mujoco.mj_step(model, data)
+    print(f"{name}: Σ F_z = {mujoco_fz(model, data):.1f} N")
+
+
+def sim_profile_binary() -> pathlib.Path:
+    root = pathlib.Path(__file__).resolve().parent.parent
+    found = sorted(
+        (p for p in (root / "target/release/deps").glob("sim_profile-*") if p.suffix == ""),
+        key=lambda p: p.stat().st_mtime,
+    )
+    if not found:
+        raise SystemExit("first: cargo bench --bench sim_profile --no-run")
+    return found[-1]
+
+
+def callgrind(command: list[str], function: str) -> int:
+    """Instructions executed inside ``function`` (inclusive) by ``command`` under callgrind."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run(
+            [
+                "valgrind",
+                "--tool=callgrind",
+                f"--callgrind-out-file={tmp}/callgrind.out",
+                f"--toggle-collect={function}",
+                *command,
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "EXAMPLE_ROBOT_DATA": str(example_robot_data())},
+        )
+    match = re.search(r"Collected : (\d+)", out.stderr)
+    if match is None:
+        raise RuntimeError(f"no callgrind total in:\n{out.stderr[-2000:]}")
+    return int(match.group(1))
+
+
+def instructions(names: list[str], steps: int, upstream: bool) -> list[str]:
+    import mujoco
+
+    binary = sim_profile_binary()
+    total = SETTLE + steps
+    lines = [
+        f"Instructions per step (callgrind, {total} steps, implicit PD, 1 iteration; gzmp"
+        f" `Simulator::step_pd` in `{binary.name}`, MuJoCo {mujoco.__version__} `mj_step`):",
+        "",
+        "| robot | gzmp |" + (" upstream rapier |" if upstream else "") + " MuJoCo | ratio |",
+        "| --- | ---: |" + (" ---: |" if upstream else "") + " ---: | ---: |",
+    ]
+    step_pd = "gzmp::sim::simulator::Simulator::step_pd"
+    for name in names:
+        run = [str(binary), name, "1", str(steps)]
+        ours = callgrind([*run, "tree"], step_pd) / total
+        theirs = callgrind([*run, "upstream"], step_pd) / total if upstream else None
+        loop = [sys.executable, __file__, "--mujoco-loop", name, "--callgrind-steps", str(steps)]
+        mj = callgrind(loop, "mj_step") / total
+        cells = f" {ours / 1e3:.0f} k |" + (f" {theirs / 1e3:.0f} k |" if theirs else "")
+        lines.append(f"| {name} |{cells} {mj / 1e3:.0f} k | {ours / mj:.2f}× |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+# ---------------------------------------------------------------------------------------------
 # the robustness grid
 
 
@@ -414,7 +501,24 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=1.0, help="simulated time per run")
     parser.add_argument("--grid", action="store_true", help="also run the robustness grid")
     parser.add_argument("--out", default="results/bench_simulators.md")
+    parser.add_argument(
+        "--callgrind", action="store_true", help="instructions per step instead of times"
+    )
+    parser.add_argument("--callgrind-steps", type=int, default=200)
+    parser.add_argument("--upstream", action="store_true", help="--callgrind: unpatched rapier too")
+    parser.add_argument("--mujoco-loop", metavar="ROBOT", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.mujoco_loop:
+        mujoco_loop(args.mujoco_loop, args.callgrind_steps)
+        return
+    if args.callgrind:
+        lines = instructions(args.robots.split(","), args.callgrind_steps, args.upstream)
+        text = "\n".join(lines)
+        print(text)
+        out = pathlib.Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text + "\n")
+        return
     import mujoco
 
     steps = round(args.seconds / DT)
