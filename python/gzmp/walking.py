@@ -555,7 +555,7 @@ def run(
         log = run_walk(walker, sim, progress=report, replan=replanner)
     finally:
         bar.close()
-    plan = replanner.plan if replanner is not None else parts["plan"]
+    plan = walker.plan  # the plan walked: replanned from Python or adapted by the Walker
     summary = {k: v for k, v in log.items() if k != "channels"}
     if replanner is not None:
         for event, made in zip(summary["replans"], replanner.events, strict=True):
