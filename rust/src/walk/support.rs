@@ -137,6 +137,17 @@ impl Polygon {
             out.len = p.len();
             return out;
         }
+        // Points within round-off of an edge are dropped too (|cross| ≤ 1e-12 extent²): two soles
+        // side by side put a corner of each on one line, 1e-17 m off it, and an edge that short
+        // and that parallel to its neighbour leaves no polygon to shrink.
+        let extent = p
+            .iter()
+            .flat_map(|a| {
+                p.iter()
+                    .map(move |b| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            })
+            .fold(0.0_f64, f64::max);
+        let tol = 1e-12 * extent * extent;
         // Lower then upper chain into a buffer of 2n points.
         let mut hull = [[0.0; 2]; 2 * MAX_VERTICES];
         let mut len = 0;
@@ -144,7 +155,7 @@ impl Polygon {
             let start = len;
             for k in 0..p.len() {
                 let q = if pass == 0 { p[k] } else { p[p.len() - 1 - k] };
-                while len >= start + 2 && cross(hull[len - 2], hull[len - 1], q) <= 0.0 {
+                while len >= start + 2 && cross(hull[len - 2], hull[len - 1], q) <= tol {
                     len -= 1;
                 }
                 hull[len] = q;
@@ -229,6 +240,20 @@ mod tests {
         assert!((sole.edge_distance([1.1, 0.5]) + 0.03).abs() < 1e-12);
         let turned = Polygon::of_soles(&[([0.0, 0.0], std::f64::consts::FRAC_PI_2)], [0.14, 0.08]);
         assert!((turned.edge_distance([0.0, 0.06]) - 0.01).abs() < 1e-12);
+    }
+
+    #[test]
+    fn soles_side_by_side_with_round_off_clamp_nothing_inside() {
+        // the start of a walk: corners of both soles on x = ±0.07, 1e-17 m apart
+        let soles = [([1.39e-17, 0.06], -2.2e-26), ([-1.39e-17, -0.06], -7.1e-26)];
+        let both = Polygon::of_soles(&soles, [0.14, 0.08]);
+        assert_eq!(both.vertices().len(), 4, "{:?}", both.vertices());
+        assert_eq!(both.clamp([0.0, 0.0], 0.005), [0.0, 0.0]);
+        let outside = both.clamp([0.2, 0.0], 0.005);
+        assert!(
+            (outside[0] - 0.065).abs() < 1e-12 && outside[1].abs() < 1e-12,
+            "{outside:?}"
+        );
     }
 
     #[test]
