@@ -140,13 +140,15 @@ impl Polygon {
         // Points within round-off of an edge are dropped too (|cross| ≤ 1e-12 extent²): two soles
         // side by side put a corner of each on one line, 1e-17 m off it, and an edge that short
         // and that parallel to its neighbour leaves no polygon to shrink.
-        let extent = p
-            .iter()
-            .flat_map(|a| {
-                p.iter()
-                    .map(move |b| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
-            })
-            .fold(0.0_f64, f64::max);
+        let range = |axis: usize| {
+            let (lo, hi) = p
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| {
+                    (lo.min(a[axis]), hi.max(a[axis]))
+                });
+            hi - lo
+        };
+        let extent = range(0).max(range(1));
         let tol = 1e-12 * extent * extent;
         // Lower then upper chain into a buffer of 2n points.
         let mut hull = [[0.0; 2]; 2 * MAX_VERTICES];
