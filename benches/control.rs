@@ -6,7 +6,9 @@
 //! that the QP with the cones and effort limits is solved); the contact QP of that pushed tick
 //! alone, by the controller's Goldfarb–Idnani solver (cold and warm-started) and by clarabel's
 //! interior point on the same problem; the momentum prediction along an 11 s walk-like plan
-//! (2,200 samples), and one closed-loop tick (generator + controller + simulator at 1
+//! (2,200 samples) and one stance solve of each robot (the prediction's step: the COM moved by
+//! 0.1 mm, started from the solution before it, as every pass after a prediction's first), and
+//! one closed-loop tick (generator + controller + simulator at 1
 //! iteration) standing.
 
 mod common;
@@ -21,7 +23,8 @@ use common::{biped_robot, control_robots};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use gzmp::control::qp::{Problem, Qp};
 use gzmp::control::{
-    predict_momentum, Controller, ControllerSettings, FootTarget, PlanPose, Targets,
+    predict_momentum, Controller, ControllerSettings, FootTarget, PlanPose, StanceSolver,
+    StanceTasks, Targets,
 };
 use gzmp::dynamics::centroidal::com_at;
 use gzmp::dynamics::kinematics::{frame_placement, placements};
@@ -275,6 +278,45 @@ fn prediction(c: &mut Criterion) {
     group.finish();
 }
 
+/// One warm-started stance solve per robot: the pose of its standing q0, the COM moved 0.1 mm
+/// forward, solved from q0 (the prediction's pass after the first, per sample).
+fn stance_solve(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stance_solve");
+    for r in control_robots() {
+        let model = &r.robot.model;
+        let mut data = Data::new(model);
+        let com = com_at(model, &mut data, &r.q0);
+        placements(model, &mut data, &r.q0);
+        let [left, right] = r.robot.sole_frames();
+        let target = PlanPose {
+            left: frame_placement(model, &data, left),
+            right: frame_placement(model, &data, right),
+            com: com + V3::new(1e-4, 0.0, 0.0),
+            base: frame_placement(model, &data, r.robot.base).rot,
+        };
+        let mut solver =
+            StanceSolver::new(model, StanceTasks::of(&r.robot), &r.robot.posture).expect("solver");
+        let mut q = r.q0.clone();
+        // From the posture's own solution of the unmoved COM, as a settled pass leaves it.
+        let mut settled_target = target;
+        settled_target.com = com;
+        solver
+            .solve(model, &settled_target, &mut q, 1e-10, 50)
+            .expect("settles");
+        let start = q.clone();
+        group.bench_function(BenchmarkId::new("com_moved_0.1mm", r.name), |b| {
+            b.iter(|| {
+                q.copy_from_slice(&start);
+                let s = solver
+                    .solve(model, black_box(&target), &mut q, 1e-10, 50)
+                    .expect("solves");
+                black_box(s.iterations);
+            })
+        });
+    }
+    group.finish();
+}
+
 fn closed_loop(c: &mut Criterion) {
     let robot = biped_robot();
     let model = &robot.model;
@@ -336,6 +378,7 @@ criterion_group!(
     controller_tick,
     contact_qp,
     prediction,
+    stance_solve,
     closed_loop
 );
 criterion_main!(benches);

@@ -20,7 +20,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::dynamics::centroidal::centroidal_map;
+use crate::dynamics::centroidal::com_jacobian;
 use crate::dynamics::configuration::{checked_configuration, difference, integrate};
 use crate::dynamics::kinematics::{frame_jacobian, frame_placement, placements, Reference};
 use crate::dynamics::spatial::{log3, Se3, M3, V3};
@@ -206,71 +206,235 @@ impl StanceFailure {
 }
 
 /// The workspace of the stance solver for one model (allocation-free after construction).
+///
+/// Matrices are row-major slices: J (18 × nv) and its copy with the limited joints' columns
+/// zeroed, J Jᵀ and the Cholesky factors (18 × 18, lower triangle). A task row is non-zero only
+/// on the DoFs its frame depends on (a sole: the floating base and its leg; the base: the
+/// floating base; the COM: every DoF), so the products run over those columns only; J's
+/// columns are the DoFs reordered (`slot`) so that those sets are contiguous — the DoFs both
+/// soles depend on, then the left leg's, the right leg's, the rest.
 #[derive(Debug, Clone)]
 pub struct StanceSolver {
     tasks: StanceTasks,
     posture: Vec<f64>,
     data: Data,
-    r: DVector<f64>,
-    jac: DMatrix<f64>,
-    normal: DMatrix<f64>,
+    r: [f64; TASK_ROWS],
+    jac: Vec<f64>,
+    normal: Box<[f64; SQUARE]>,
     block: Vec<f64>,
-    ag: Vec<f64>,
-    step: DVector<f64>,
-    posture_error: DVector<f64>,
-    projected: DVector<f64>,
-    rhs: DVector<f64>,
+    moments: Vec<(f64, V3)>,
+    step: Vec<f64>,
+    posture_error: Vec<f64>,
+    projected: [f64; TASK_ROWS],
+    rhs: [f64; TASK_ROWS],
     next: Vec<f64>,
     /// Cholesky factors (lower) of J Jᵀ + μ I (the task step) and of J Jᵀ (the projector).
-    damped: DMatrix<f64>,
-    undamped: DMatrix<f64>,
+    damped: Box<[f64; SQUARE]>,
+    undamped: Box<[f64; SQUARE]>,
     /// J with the columns of the joints at a limit zeroed (the posture's projector), and its
     /// J Jᵀ.
-    free_jac: DMatrix<f64>,
-    free_normal: DMatrix<f64>,
+    free_jac: Vec<f64>,
+    free_normal: Box<[f64; SQUARE]>,
+    /// The DoFs each row block (left sole, right sole, COM, base) can be non-zero on; and
+    /// those two blocks share, `shared[a][b]`.
+    columns: [Runs; 4],
+    shared: [[Runs; 4]; 4],
+    /// The column of each DoF.
+    slot: Vec<usize>,
+    /// The DoFs of the left sole's, the right sole's and the base's rows.
+    frame_dofs: [Vec<usize>; 3],
+    /// The task step and the projected posture error in column order (nv).
+    step_p: Vec<f64>,
+    posture_p: Vec<f64>,
 }
 
-/// The lower Cholesky factor of `a + shift I` (symmetric positive definite, n × n) into `l`,
-/// in place and without allocating; false when it is not positive definite.
-fn cholesky_into(a: &DMatrix<f64>, shift: f64, l: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)] + shift;
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+/// The row block of task row `row`: 0 left sole, 1 right sole, 2 COM, 3 base.
+#[inline]
+fn block_of(row: usize) -> usize {
+    match row {
+        0..=5 => 0,
+        6..=11 => 1,
+        12..=14 => 2,
+        _ => 3,
+    }
+}
+
+/// Sets of DoFs as sorted runs of consecutive indices, [start, end).
+type Runs = Vec<(usize, usize)>;
+
+/// The runs of the sorted, distinct `dofs`.
+fn runs_of(dofs: &[usize]) -> Runs {
+    let mut runs: Runs = Vec::new();
+    for &d in dofs {
+        match runs.last_mut() {
+            Some((_, end)) if *end == d => *end += 1,
+            _ => runs.push((d, d + 1)),
         }
+    }
+    runs
+}
+
+/// The DoFs frame `f`'s placement depends on (its body's and its ancestors'), sorted.
+fn frame_dofs(model: &Model, f: usize) -> Vec<usize> {
+    let mut dofs = Vec::new();
+    let mut body = model.frames[f].body;
+    while let Some(b) = body {
+        let jb = &model.bodies[b];
+        dofs.extend(jb.idx_v..jb.idx_v + jb.kind.nv());
+        body = jb.parent;
+    }
+    dofs.sort_unstable();
+    dofs
+}
+
+/// The runs of the columns `slot` gives `dofs`.
+fn runs_in_columns(dofs: &[usize], slot: &[usize]) -> Runs {
+    let mut cols: Vec<usize> = dofs.iter().map(|&d| slot[d]).collect();
+    cols.sort_unstable();
+    runs_of(&cols)
+}
+
+/// The DoFs in both `a` and `b`, as runs.
+fn intersection(a: &Runs, b: &Runs) -> Runs {
+    let inside = |runs: &Runs, d: usize| runs.iter().any(|&(s, e)| (s..e).contains(&d));
+    let dofs: Vec<usize> = a
+        .iter()
+        .flat_map(|&(s, e)| s..e)
+        .filter(|&d| inside(b, d))
+        .collect();
+    runs_of(&dofs)
+}
+
+/// Σ a_i b_i over equal-length slices (in four interleaved partial sums, which the compiler
+/// turns into vector instructions).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `y += α x` over equal-length slices.
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// The task rows of each row block.
+const BLOCK_ROWS: [(usize, usize); 4] = [(0, 6), (6, 12), (12, 15), (15, 18)];
+
+/// A Aᵀ (18 × 18, lower triangle) of the row-major `a` (18 × nv) over the shared columns.
+fn normal_into(a: &[f64], nv: usize, shared: &[[Runs; 4]; 4], out: &mut [f64; SQUARE]) {
+    for (bi, &(i0, i1)) in BLOCK_ROWS.iter().enumerate() {
+        for (bj, &(j0, j1)) in BLOCK_ROWS.iter().enumerate().take(bi + 1) {
+            let runs = &shared[bi][bj];
+            for i in i0..i1 {
+                let ri = &a[i * nv..(i + 1) * nv];
+                for j in j0..j1.min(i + 1) {
+                    let rj = &a[j * nv..(j + 1) * nv];
+                    let mut s = 0.0;
+                    for &(c0, c1) in runs {
+                        s += dot(&ri[c0..c1], &rj[c0..c1]);
+                    }
+                    out[i * TASK_ROWS + j] = s;
+                }
+            }
+        }
+    }
+}
+
+/// `out = α Aᵀ y + β out` (nv) of the row-major `a` (18 × nv) over each row's columns.
+fn transpose_times(
+    a: &[f64],
+    columns: &[Runs; 4],
+    y: &[f64; TASK_ROWS],
+    alpha: f64,
+    beta: f64,
+    out: &mut [f64],
+) {
+    let nv = out.len();
+    if beta == 0.0 {
+        out.fill(0.0);
+    } else if beta != 1.0 {
+        out.iter_mut().for_each(|x| *x *= beta);
+    }
+    for (i, yi) in y.iter().enumerate() {
+        let row = &a[i * nv..(i + 1) * nv];
+        for &(s, e) in &columns[block_of(i)] {
+            axpy(alpha * yi, &row[s..e], &mut out[s..e]);
+        }
+    }
+}
+
+/// `out = A x` (18) of the row-major `a` (18 × nv) over each row's columns.
+fn times(a: &[f64], columns: &[Runs; 4], x: &[f64], out: &mut [f64; TASK_ROWS]) {
+    let nv = x.len();
+    for (i, o) in out.iter_mut().enumerate() {
+        let row = &a[i * nv..(i + 1) * nv];
+        *o = columns[block_of(i)]
+            .iter()
+            .map(|&(s, e)| dot(&row[s..e], &x[s..e]))
+            .sum();
+    }
+}
+
+/// Entries of an 18 × 18 matrix.
+const SQUARE: usize = TASK_ROWS * TASK_ROWS;
+
+/// The lower Cholesky factor of `a + shift I` (symmetric positive definite, 18 × 18, its lower
+/// triangle, row-major) into `l`, without allocating (right-looking: each column scaled, then
+/// the trailing rows updated); false when it is not positive definite.
+fn cholesky_into(a: &[f64; SQUARE], shift: f64, l: &mut [f64; SQUARE]) -> bool {
+    const N: usize = TASK_ROWS;
+    for i in 0..N {
+        l[i * N..i * N + i + 1].copy_from_slice(&a[i * N..i * N + i + 1]);
+        l[i * N + i] += shift;
+    }
+    let mut column = [0.0; N];
+    for j in 0..N {
+        let d = l[j * N + j];
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        l[(j, j)] = d;
-        for i in j + 1..n {
-            let mut x = a[(i, j)];
-            for k in 0..j {
-                x -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = x / d;
+        l[j * N + j] = d;
+        for i in j + 1..N {
+            l[i * N + j] /= d;
+            column[i] = l[i * N + j];
+        }
+        for i in j + 1..N {
+            let lij = column[i];
+            axpy(-lij, &column[j + 1..=i], &mut l[i * N + j + 1..=i * N + i]);
         }
     }
     true
 }
 
 /// Solves L Lᵀ x = b in place (`l` from [`cholesky_into`]).
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut x = b[i];
-        for k in 0..i {
-            x -= l[(i, k)] * b[k];
-        }
-        b[i] = x / l[(i, i)];
+fn cholesky_solve(l: &[f64; SQUARE], b: &mut [f64; TASK_ROWS]) {
+    const N: usize = TASK_ROWS;
+    for i in 0..N {
+        b[i] = (b[i] - dot(&l[i * N..i * N + i], &b[..i])) / l[i * N + i];
     }
-    for i in (0..n).rev() {
-        let mut x = b[i];
-        for k in i + 1..n {
-            x -= l[(k, i)] * b[k];
-        }
-        b[i] = x / l[(i, i)];
+    for i in (0..N).rev() {
+        b[i] /= l[i * N + i];
+        let x = b[i];
+        axpy(-x, &l[i * N..i * N + i], &mut b[..i]);
     }
 }
 
@@ -279,6 +443,11 @@ const MAX_STEP: f64 = 0.2;
 /// The posture term has settled when its null-space step is below this [rad] (a micro-radian:
 /// far below anything the momentum feels).
 const POSTURE_TOLERANCE: f64 = 1e-6;
+
+/// Largest absolute entry.
+fn amax(x: &[f64]) -> f64 {
+    x.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+}
 
 impl StanceSolver {
     /// A solver of `tasks` on `model` holding the free joints at `posture` (nq).
@@ -302,24 +471,56 @@ impl StanceSolver {
         }
         let posture = checked_configuration(model, posture, "posture")?;
         let nv = model.nv;
+        let frame_dofs = [
+            frame_dofs(model, tasks.left),
+            frame_dofs(model, tasks.right),
+            frame_dofs(model, tasks.base),
+        ];
+        let group = |d: usize| match (frame_dofs[0].contains(&d), frame_dofs[1].contains(&d)) {
+            (true, true) => 0,
+            (true, false) => 1,
+            (false, true) => 2,
+            (false, false) => 3,
+        };
+        let mut order: Vec<usize> = (0..nv).collect();
+        order.sort_by_key(|&d| (group(d), d));
+        let mut slot = vec![0; nv];
+        for (c, &d) in order.iter().enumerate() {
+            slot[d] = c;
+        }
+        let columns = [
+            runs_in_columns(&frame_dofs[0], &slot),
+            runs_in_columns(&frame_dofs[1], &slot),
+            vec![(0, nv)],
+            runs_in_columns(&frame_dofs[2], &slot),
+        ];
+        let shared = std::array::from_fn(|a| {
+            std::array::from_fn(|b| intersection(&columns[a], &columns[b]))
+        });
         Ok(Self {
             tasks,
             posture,
             data: Data::new(model),
-            r: DVector::zeros(TASK_ROWS),
-            jac: DMatrix::zeros(TASK_ROWS, nv),
-            normal: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
+            r: [0.0; TASK_ROWS],
+            jac: vec![0.0; TASK_ROWS * nv],
+            normal: Box::new([0.0; SQUARE]),
             block: vec![0.0; 6 * nv],
-            ag: vec![0.0; 6 * nv],
-            step: DVector::zeros(nv),
-            posture_error: DVector::zeros(nv),
-            projected: DVector::zeros(TASK_ROWS),
-            rhs: DVector::zeros(TASK_ROWS),
+            moments: vec![(0.0, V3::zeros()); model.bodies.len()],
+            step: vec![0.0; nv],
+            posture_error: vec![0.0; nv],
+            projected: [0.0; TASK_ROWS],
+            rhs: [0.0; TASK_ROWS],
             next: vec![0.0; model.nq],
-            damped: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
-            undamped: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
-            free_jac: DMatrix::zeros(TASK_ROWS, nv),
-            free_normal: DMatrix::zeros(TASK_ROWS, TASK_ROWS),
+            damped: Box::new([0.0; SQUARE]),
+            undamped: Box::new([0.0; SQUARE]),
+            free_jac: vec![0.0; TASK_ROWS * nv],
+            free_normal: Box::new([0.0; SQUARE]),
+            columns,
+            shared,
+            slot,
+            frame_dofs,
+            step_p: vec![0.0; nv],
+            posture_p: vec![0.0; nv],
         })
     }
 
@@ -348,12 +549,16 @@ impl StanceSolver {
         }
     }
 
-    /// The task Jacobian (18 × nv) at `q`: world-aligned sole Jacobians, the COM Jacobian
-    /// (A_g's linear rows / M), the base's angular velocity in the world frame.
-    fn jacobian(&mut self, model: &Model, q: &[f64]) {
+    /// The task Jacobian (18 × nv) at the current placements: world-aligned sole Jacobians,
+    /// the COM Jacobian (A_g's linear rows / M), the base's angular velocity in the world frame.
+    fn jacobian(&mut self, model: &Model) {
         let nv = model.nv;
         let t = self.tasks;
-        for (row, frame) in [(0, t.left), (6, t.right)] {
+        // Only the frames' own DoFs are written: the other entries of their rows stay zero.
+        for (i, (row, frame, from)) in [(0, t.left, 0), (6, t.right, 0), (15, t.base, 3)]
+            .into_iter()
+            .enumerate()
+        {
             frame_jacobian(
                 model,
                 &self.data,
@@ -361,29 +566,23 @@ impl StanceSolver {
                 Reference::LocalWorldAligned,
                 &mut self.block,
             );
-            for r in 0..6 {
-                for c in 0..nv {
-                    self.jac[(row + r, c)] = self.block[r * nv + c];
+            for r in 0..6 - from {
+                let (src, dst) = ((from + r) * nv, (row + r) * nv);
+                for &d in &self.frame_dofs[i] {
+                    self.jac[dst + self.slot[d]] = self.block[src + d];
                 }
             }
         }
-        frame_jacobian(
+        com_jacobian(
             model,
             &self.data,
-            t.base,
-            Reference::LocalWorldAligned,
-            &mut self.block,
+            &mut self.moments,
+            &mut self.block[..3 * nv],
         );
         for r in 0..3 {
-            for c in 0..nv {
-                self.jac[(15 + r, c)] = self.block[(3 + r) * nv + c];
-            }
-        }
-        centroidal_map(model, &mut self.data, q, &mut self.ag);
-        let mass = model.mass();
-        for r in 0..3 {
-            for c in 0..nv {
-                self.jac[(12 + r, c)] = self.ag[r * nv + c] / mass;
+            let (src, dst) = (r * nv, (12 + r) * nv);
+            for (d, &c) in self.slot.iter().enumerate() {
+                self.jac[dst + c] = self.block[src + d];
             }
         }
     }
@@ -412,6 +611,104 @@ impl StanceSolver {
             .collect()
     }
 
+    /// The damped task step Jᵀ (J Jᵀ + μ I)⁻¹ (−r) into `step_p` (column order), at the
+    /// current J and r; false when J Jᵀ + μ I is not positive definite.
+    /// `normal` must hold J Jᵀ ([`normal_into`]).
+    fn task_step(&mut self, mu: f64) -> bool {
+        if !cholesky_into(&self.normal, mu, &mut self.damped) {
+            return false;
+        }
+        for (y, r) in self.rhs.iter_mut().zip(&self.r) {
+            *y = -r;
+        }
+        cholesky_solve(&self.damped, &mut self.rhs);
+        transpose_times(
+            &self.jac,
+            &self.columns,
+            &self.rhs,
+            1.0,
+            0.0,
+            &mut self.step_p,
+        );
+        true
+    }
+
+    /// `step` (DoF order) from `step_p` (column order).
+    fn step_in_dof_order(&mut self) {
+        for (s, &c) in self.step.iter_mut().zip(&self.slot) {
+            *s = self.step_p[c];
+        }
+    }
+
+    /// The posture error e (joints only) minus its part in the span of J's rows (of the
+    /// columns of the joints not at a limit): e − Jᵀ (J Jᵀ)⁻¹ J e, or by an orthonormal basis
+    /// of the rows (QR of Jᵀ) where J Jᵀ is singular; into `posture_p` (column order).
+    fn projected_posture(&mut self, model: &Model, q: &[f64]) {
+        let nv = model.nv;
+        difference(model, q, &self.posture, &mut self.posture_error);
+        self.posture_error[..6].fill(0.0);
+        let mut limited = false;
+        self.free_jac.copy_from_slice(&self.jac);
+        for b in &model.bodies {
+            if let JointKind::Revolute { .. } = b.kind {
+                let x = q[b.idx_q];
+                if x <= b.lower || x >= b.upper {
+                    limited = true;
+                    self.posture_error[b.idx_v] = 0.0;
+                    let c = self.slot[b.idx_v];
+                    for r in 0..TASK_ROWS {
+                        self.free_jac[r * nv + c] = 0.0;
+                    }
+                }
+            }
+        }
+        for (d, &c) in self.slot.iter().enumerate() {
+            self.posture_p[c] = self.posture_error[d];
+        }
+        let (jac, normal) = if limited {
+            // J Jᵀ less each zeroed column's outer product.
+            self.free_normal.copy_from_slice(&self.normal[..]);
+            for b in &model.bodies {
+                if matches!(b.kind, JointKind::Revolute { .. })
+                    && (q[b.idx_q] <= b.lower || q[b.idx_q] >= b.upper)
+                {
+                    let c = self.slot[b.idx_v];
+                    for i in 0..TASK_ROWS {
+                        let ji = self.jac[i * nv + c];
+                        if ji != 0.0 {
+                            for j in 0..=i {
+                                self.free_normal[i * TASK_ROWS + j] -= ji * self.jac[j * nv + c];
+                            }
+                        }
+                    }
+                }
+            }
+            (&self.free_jac, &self.free_normal)
+        } else {
+            (&self.jac, &self.normal)
+        };
+        if cholesky_into(normal, 0.0, &mut self.undamped) {
+            times(jac, &self.columns, &self.posture_p, &mut self.projected);
+            cholesky_solve(&self.undamped, &mut self.projected);
+            transpose_times(
+                jac,
+                &self.columns,
+                &self.projected,
+                -1.0,
+                1.0,
+                &mut self.posture_p,
+            );
+        } else {
+            // Rare (a singular stance): allocates.
+            let jt = DMatrix::from_fn(nv, TASK_ROWS, |c, r| jac[r * nv + c]);
+            let basis = jt.qr().q();
+            let e = DVector::from_column_slice(&self.posture_p);
+            let projected = basis.transpose() * &e;
+            let rest = e - &basis * projected;
+            self.posture_p.copy_from_slice(rest.as_slice());
+        }
+    }
+
     /// Solves for `q` (nq; in: the starting guess, checked; out: the solution). The posture
     /// term runs for the first half of `max_iterations`; then plain task steps finish the
     /// solve, so that it converges (quadratically) whenever the tasks can be met.
@@ -433,7 +730,7 @@ impl StanceSolver {
         for it in 0..=max_iterations {
             placements(model, &mut self.data, q);
             self.residual(model, target);
-            let norm = self.r.amax();
+            let norm = amax(&self.r);
             if !norm.is_finite() {
                 return Err(StanceFailure {
                     residual: norm,
@@ -453,71 +750,39 @@ impl StanceSolver {
             if it == max_iterations {
                 break;
             }
-            self.jacobian(model, q);
-            // (J Jᵀ + μ I) = L Lᵀ
-            let mu = 1e-10 + 1e-6 * norm * norm;
-            self.normal.gemm(1.0, &self.jac, &self.jac.transpose(), 0.0);
-            if !cholesky_into(&self.normal, mu, &mut self.damped) {
-                return Err(self.failure(model, q, target, it));
-            }
-            // Task step Jᵀ y with (J Jᵀ + μ) y = −r.
-            self.rhs.copy_from(&self.r);
-            self.rhs.neg_mut();
-            cholesky_solve(&self.damped, &mut self.rhs);
-            self.step.gemv(1.0, &self.jac.transpose(), &self.rhs, 0.0);
+            self.jacobian(model);
+            normal_into(&self.jac, nv, &self.shared, &mut self.normal);
             if with_posture {
-                // Posture error on the joints, projected on the tasks' null space:
-                // e − Jᵀ (J Jᵀ)⁻¹ J e, so that the posture never pulls on the tasks (J of the
-                // projected error is zero to round-off: the factor is of J Jᵀ itself, undamped;
-                // an orthonormal basis of the rows — QR of Jᵀ — where J Jᵀ is singular). A joint
-                // at a limit is left where it is by the posture (its column out of the
-                // projector): pushed on through the null space, it would be clamped back every
-                // iteration, the tasks perturbed by the clamp, and the solve never settle.
-                difference(model, q, &self.posture, self.posture_error.as_mut_slice());
-                self.posture_error.rows_mut(0, 6).fill(0.0);
-                let mut limited = false;
-                self.free_jac.copy_from(&self.jac);
-                for b in &model.bodies {
-                    if let JointKind::Revolute { .. } = b.kind {
-                        let x = q[b.idx_q];
-                        if x <= b.lower || x >= b.upper {
-                            limited = true;
-                            self.posture_error[b.idx_v] = 0.0;
-                            self.free_jac.column_mut(b.idx_v).fill(0.0);
-                        }
-                    }
-                }
-                let (jac, normal) = if limited {
-                    self.free_normal
-                        .gemm(1.0, &self.free_jac, &self.free_jac.transpose(), 0.0);
-                    (&self.free_jac, &self.free_normal)
-                } else {
-                    (&self.jac, &self.normal)
-                };
-                if cholesky_into(normal, 0.0, &mut self.undamped) {
-                    self.projected.gemv(1.0, jac, &self.posture_error, 0.0);
-                    cholesky_solve(&self.undamped, &mut self.projected);
-                    self.posture_error
-                        .gemv(-1.0, &jac.transpose(), &self.projected, 1.0);
-                } else {
-                    let basis = jac.transpose().qr().q();
-                    self.projected
-                        .gemv(1.0, &basis.transpose(), &self.posture_error, 0.0);
-                    self.posture_error.gemv(-1.0, &basis, &self.projected, 1.0);
-                }
-                if norm <= tolerance && self.posture_error.amax() <= POSTURE_TOLERANCE {
+                // Posture error on the joints, projected on the tasks' null space, so that the
+                // posture never pulls on the tasks (J of the projected error is zero to
+                // round-off: the factor is of J Jᵀ itself, undamped). A joint at a limit is
+                // left where it is by the posture (its column out of the projector): pushed on
+                // through the null space, it would be clamped back every iteration, the tasks
+                // perturbed by the clamp, and the solve never settle.
+                self.projected_posture(model, q);
+                if norm <= tolerance && amax(&self.posture_p) <= POSTURE_TOLERANCE {
                     return Ok(StanceSolution {
                         iterations: it,
                         residual: norm,
                     });
                 }
-                self.step += &self.posture_error;
             }
-            let largest = self.step.amax();
+            let mu = 1e-10 + 1e-6 * norm * norm;
+            if !self.task_step(mu) {
+                return Err(self.failure(model, q, target, it));
+            }
+            if with_posture {
+                for (s, e) in self.step_p.iter_mut().zip(&self.posture_p) {
+                    *s += e;
+                }
+            }
+            self.step_in_dof_order();
+            let largest = amax(&self.step);
             if largest > MAX_STEP {
-                self.step *= MAX_STEP / largest;
+                let scale = MAX_STEP / largest;
+                self.step.iter_mut().for_each(|s| *s *= scale);
             }
-            integrate(model, q, self.step.as_slice(), 1.0, &mut self.next);
+            integrate(model, q, &self.step, 1.0, &mut self.next);
             q.copy_from_slice(&self.next);
             Self::clamp(model, q);
         }
@@ -535,22 +800,21 @@ impl StanceSolver {
     ) -> StanceFailure {
         placements(model, &mut self.data, q);
         self.residual(model, target);
-        let row = self.r.iamax();
+        let mut row = 0;
+        for (i, r) in self.r.iter().enumerate() {
+            if r.abs() > self.r[row].abs() {
+                row = i;
+            }
+        }
         let residual = self.r[row].abs();
         let task = StanceTask::of_row(row);
         let at_limits = self.at_limits(model, q);
-        self.jacobian(model, q);
+        self.jacobian(model);
+        normal_into(&self.jac, model.nv, &self.shared, &mut self.normal);
         let mu = 1e-10 + 1e-6 * residual * residual;
-        self.normal.gemm(1.0, &self.jac, &self.jac.transpose(), 0.0);
-        for i in 0..TASK_ROWS {
-            self.normal[(i, i)] += mu;
-        }
         let mut binding: Option<BindingLimit> = None;
-        if let Some(chol) = self.normal.clone().cholesky() {
-            self.rhs.copy_from(&self.r);
-            self.rhs.neg_mut();
-            chol.solve_mut(&mut self.rhs);
-            self.step.gemv(1.0, &self.jac.transpose(), &self.rhs, 0.0);
+        if self.task_step(mu) {
+            self.step_in_dof_order();
             for (body, b) in model.bodies.iter().enumerate() {
                 let JointKind::Revolute { .. } = b.kind else {
                     continue;

@@ -90,6 +90,44 @@ pub fn centroidal_map(model: &Model, data: &mut Data, q: &[f64], out: &mut [f64]
     com
 }
 
+/// The COM Jacobian (3 × nv, row-major into `out`, world frame) after [`placements`]: the
+/// linear rows of A_g over the total mass, from each subtree's mass and first moment only
+/// (the same arithmetic as [`centroidal_map`]'s linear rows, without the rotational
+/// inertias). `moments`: workspace of one (mass [kg], first moment about the world origin
+/// [kg·m]) per body.
+pub fn com_jacobian(model: &Model, data: &Data, moments: &mut [(f64, V3)], out: &mut [f64]) {
+    let nv = model.nv;
+    let n = model.bodies.len();
+    assert!(
+        moments.len() >= n && out.len() >= 3 * nv,
+        "com_jacobian workspace"
+    );
+    for (i, b) in model.bodies.iter().enumerate() {
+        let x = &data.o_m_i[i];
+        let m = b.inertia_origin.mass;
+        moments[i] = (m, x.rot * b.inertia_origin.h + x.trans * m);
+    }
+    for i in (0..n).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let (m, h) = moments[i];
+            moments[p].0 += m;
+            moments[p].1 += h;
+        }
+    }
+    let total = model.mass();
+    for (i, b) in model.bodies.iter().enumerate() {
+        let (m, h) = moments[i];
+        for k in 0..b.kind.nv() {
+            let s = b.kind.subspace_column(k);
+            let world = data.o_m_i[i].act_motion(&s);
+            let lin = world.lin * m - h.cross(&world.ang);
+            for r in 0..3 {
+                out[r * nv + b.idx_v + k] = lin[r] / total;
+            }
+        }
+    }
+}
+
 /// COM velocity (after velocities) [m/s].
 pub fn com_velocity(model: &Model, data: &Data) -> V3 {
     let mass = model.mass();

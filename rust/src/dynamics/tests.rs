@@ -1,11 +1,12 @@
 //! Identity checks of the dynamics on a small branching tree with every joint kind.
 
 use super::aba::aba;
-use super::centroidal::{centroidal_map, centroidal_map_dot_v, momentum_at};
+use super::centroidal::{centroidal_map, centroidal_map_dot_v, com_jacobian, momentum_at};
 use super::configuration::{difference, integrate, random_configuration, SplitMix64};
 use super::crba::crba;
 use super::kinematics::{frame_jacobian, frame_placement, placements, Reference};
 use super::rnea::{rnea, Gravity};
+use super::spatial::V3;
 use super::urdf::{model_from_urdf_str, UrdfOptions};
 use super::{Data, Model};
 
@@ -112,6 +113,28 @@ fn aba_inverts_rnea_and_crba_matches_rnea() {
                     assert!((mass[r * m.nv + i] - col).abs() < 1e-10, "M[{r},{i}]");
                     assert!((mass[r * m.nv + i] - mass[i * m.nv + r]).abs() < 1e-12);
                 }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_com_jacobian_is_the_centroidal_maps_linear_rows_over_the_mass() {
+    for floating in [true, false] {
+        let m = tree(floating);
+        let mut d = Data::new(&m);
+        let mut rng = SplitMix64::new(5);
+        for _ in 0..5 {
+            let q = random_configuration(&m, &mut rng);
+            let mut ag = vec![0.0; 6 * m.nv];
+            centroidal_map(&m, &mut d, &q, &mut ag);
+            let mut jc = vec![f64::NAN; 3 * m.nv];
+            let mut moments = vec![(0.0, V3::zeros()); m.bodies.len()];
+            placements(&m, &mut d, &q);
+            com_jacobian(&m, &d, &mut moments, &mut jc);
+            for (a, b) in jc.iter().zip(&ag[..3 * m.nv]) {
+                // The same arithmetic: equal to the last bit.
+                assert_eq!(*a, b / m.mass());
             }
         }
     }
