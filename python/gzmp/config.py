@@ -241,6 +241,8 @@ class WalkConfig:
     prediction_tolerance: float = _WALK["prediction_tolerance"]  # [m] it settles below this
     prediction_lead_in: float = _WALK["prediction_lead_in"]  # [s] a replan's on the path walked
     prediction_blend: float = _WALK["prediction_blend"]  # [s] a replan's momentum blended in
+    # threads of the prediction's passes after the first (0: one per core; the same result)
+    prediction_threads: int = _WALK["prediction_threads"]
     initial_penetration: float = _WALK["initial_penetration"]  # [m] soles sunk at the start
     fall_height_ratio: float = _WALK["fall_height_ratio"]  # fell: COM below this × com_height
     fall_tilt: float = _WALK["fall_tilt"]  # [rad] fell: the base tilted further
@@ -287,6 +289,11 @@ class WalkConfig:
             "prediction_tolerance",
             f"must be positive [m], got {self.prediction_tolerance}",
         )
+        _require(
+            isinstance(self.prediction_threads, int) and self.prediction_threads >= 0,
+            "prediction_threads",
+            f"must be an integer >= 0 (0: one per core), got {self.prediction_threads!r}",
+        )
         for key in ("prediction_lead_in", "prediction_blend", "initial_penetration"):
             value = getattr(self, key)
             _require(value >= 0.0, key, f"must be >= 0, got {value}")
@@ -305,6 +312,7 @@ class WalkConfig:
             "prediction_tolerance": self.prediction_tolerance,
             "prediction_lead_in": self.prediction_lead_in,
             "prediction_blend": self.prediction_blend,
+            "prediction_threads": self.prediction_threads,
             "initial_penetration": self.initial_penetration,
             "fall_height_ratio": self.fall_height_ratio,
             "fall_tilt": self.fall_tilt,

@@ -13,7 +13,7 @@ use super::diagnosis::{
     diagnose_plan, CheckedSample, Phase, RefusedSample, SampleContext, CHECKED_PERIOD, MAX_SCANNED,
 };
 use super::stance::{posture_guess, PlanPose, StanceSolver, StanceTasks};
-use crate::dynamics::centroidal::centroidal_map;
+use crate::dynamics::centroidal::momentum_at;
 use crate::dynamics::configuration::{checked_configuration, difference};
 use crate::dynamics::Data;
 use crate::error::{Error, Result};
@@ -76,6 +76,108 @@ fn com_height(plan: &[PlanPose], k: usize) -> f64 {
     p.com.z - ground
 }
 
+/// The stance solves of samples `range` of `plan`: their solutions (in order, the refused
+/// ones left out), and what the diagnosis needs.
+struct Solved {
+    qs: Vec<f64>,
+    iterations: Vec<usize>,
+    max_residual: f64,
+    /// With their sample index.
+    refused: Vec<(usize, RefusedSample)>,
+    checked: Vec<(usize, CheckedSample)>,
+}
+
+/// Solves samples `range` of `plan` in order. `q`: the first solve's start; with `per_sample`
+/// (N × nq) every sample after the plan's first starts from its own row instead (the solves
+/// are then independent of each other), else from the solution before it. Stops scanning
+/// after `MAX_SCANNED` refused samples.
+fn solve_samples(
+    robot: &Robot,
+    solver: &mut StanceSolver,
+    plan: &[PlanPose],
+    dt: f64,
+    range: std::ops::Range<usize>,
+    mut q: Vec<f64>,
+    per_sample: Option<&[f64]>,
+) -> Result<Solved> {
+    let model = &robot.model;
+    let (n, nq) = (plan.len(), model.nq);
+    let every = ((CHECKED_PERIOD / dt).round() as usize).max(1);
+    let mut out = Solved {
+        qs: Vec::with_capacity(range.len() * nq),
+        iterations: Vec::with_capacity(range.len()),
+        max_residual: 0.0,
+        refused: Vec::new(),
+        checked: Vec::new(),
+    };
+    let mut last_solved: Option<Vec<f64>> = None;
+    let mut start = vec![0.0; nq];
+    for k in range {
+        let target = &plan[k];
+        if let Some(g) = per_sample.filter(|_| k > 0) {
+            q = checked_configuration(model, &g[k * nq..(k + 1) * nq], "q_guess")?;
+        }
+        let limit = if k == 0 { 200 } else { 50 };
+        start.copy_from_slice(&q);
+        match solver.solve(model, target, &mut q, STANCE_TOLERANCE, limit) {
+            Ok(s) => {
+                out.max_residual = out.max_residual.max(s.residual);
+                out.iterations.push(s.iterations);
+                if per_sample.is_none() {
+                    last_solved = Some(q.clone());
+                }
+                if k % every == 0 {
+                    let phase = |i: usize| {
+                        if standing_still(plan, k, i) {
+                            Phase::Stance
+                        } else {
+                            Phase::Swing
+                        }
+                    };
+                    out.checked.push((
+                        k,
+                        CheckedSample {
+                            pose: *target,
+                            phases: [phase(0), phase(1)],
+                            start: q.clone(),
+                        },
+                    ));
+                }
+            }
+            Err(failure) => {
+                // Keep going: the hint must reach every refused sample of the plan.
+                let sole = |j: usize, i: usize| if i == 0 { plan[j].left } else { plan[j].right };
+                let standing = |j: usize, i: usize| standing_still(plan, j, i);
+                let context = SampleContext::of(k, n, dt, &sole, &standing, com_height(plan, k));
+                out.refused.push((
+                    k,
+                    RefusedSample {
+                        pose: *target,
+                        start: start.clone(),
+                        failure,
+                        context,
+                    },
+                ));
+                if out.refused.len() >= MAX_SCANNED {
+                    break;
+                }
+                if per_sample.is_none() {
+                    q = match &last_solved {
+                        Some(good) => good.clone(),
+                        None => posture_guess(robot, target.com, 0.0),
+                    };
+                }
+                continue;
+            }
+        }
+        out.qs.extend_from_slice(&q);
+    }
+    Ok(out)
+}
+
+/// Samples below which one thread solves a pass alone.
+const MIN_SAMPLES_PER_THREAD: usize = 128;
+
 /// Predicts q, v and the centroidal momentum of `robot` along `plan` (period `dt` [s]).
 /// `q_guess`: the first solve's start (nq), or a start for every sample (N × nq, e.g. the
 /// previous prediction's q when the plan changed a little); default: the posture over the
@@ -85,6 +187,19 @@ pub fn predict_momentum(
     plan: &[PlanPose],
     dt: f64,
     q_guess: Option<&[f64]>,
+) -> Result<MomentumPrediction> {
+    predict_momentum_on(robot, plan, dt, q_guess, 1)
+}
+
+/// [`predict_momentum`] on up to `threads` threads: with a start for every sample the solves
+/// are independent and split into contiguous chunks, one per thread (the same numbers as on
+/// one thread, bit for bit); with one start they run in order on the calling thread.
+pub fn predict_momentum_on(
+    robot: &Robot,
+    plan: &[PlanPose],
+    dt: f64,
+    q_guess: Option<&[f64]>,
+    threads: usize,
 ) -> Result<MomentumPrediction> {
     let model = &robot.model;
     if !(dt.is_finite() && dt > 0.0) {
@@ -117,66 +232,69 @@ pub fn predict_momentum(
             ));
         }
     }
-    let mut q = match q_guess {
+    let q = match q_guess {
         Some(g) => checked_configuration(model, &g[..nq], "q_guess")?,
         None => posture_guess(robot, plan[0].com, 0.0),
     };
-    let mut qs = Vec::with_capacity(n * nq);
-    let mut refused: Vec<RefusedSample> = Vec::new();
-    let mut checked: Vec<CheckedSample> = Vec::new();
-    let every = ((CHECKED_PERIOD / dt).round() as usize).max(1);
-    let mut last_solved: Option<Vec<f64>> = None;
-    let mut iterations = Vec::with_capacity(n);
-    let mut max_residual: f64 = 0.0;
-    for (k, target) in plan.iter().enumerate() {
-        if let Some(g) = per_sample.filter(|_| k > 0) {
-            q = checked_configuration(model, &g[k * nq..(k + 1) * nq], "q_guess")?;
+    let threads = match per_sample {
+        Some(_) => threads.clamp(1, (n / MIN_SAMPLES_PER_THREAD).max(1)),
+        None => 1,
+    };
+    let solved = if threads == 1 {
+        solve_samples(robot, &mut solver, plan, dt, 0..n, q, per_sample)?
+    } else {
+        let chunk = n.div_ceil(threads);
+        let parts: Vec<Result<Solved>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let range = t * chunk..((t + 1) * chunk).min(n);
+                    let (mut solver, q) = (solver.clone(), q.clone());
+                    scope.spawn(move || {
+                        solve_samples(robot, &mut solver, plan, dt, range, q, per_sample)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(Error::Internal("a prediction thread panicked".into()))
+                    })
+                })
+                .collect()
+        });
+        let mut all = Solved {
+            qs: Vec::with_capacity(n * nq),
+            iterations: Vec::with_capacity(n),
+            max_residual: 0.0,
+            refused: Vec::new(),
+            checked: Vec::new(),
+        };
+        for part in parts {
+            let part = part?;
+            all.qs.extend(part.qs);
+            all.iterations.extend(part.iterations);
+            all.max_residual = all.max_residual.max(part.max_residual);
+            all.refused.extend(part.refused);
+            all.checked.extend(part.checked);
         }
-        let limit = if k == 0 { 200 } else { 50 };
-        let start = q.clone();
-        match solver.solve(model, target, &mut q, STANCE_TOLERANCE, limit) {
-            Ok(s) => {
-                max_residual = max_residual.max(s.residual);
-                iterations.push(s.iterations);
-                last_solved = Some(q.clone());
-                if k % every == 0 {
-                    let phase = |i: usize| {
-                        if standing_still(plan, k, i) {
-                            Phase::Stance
-                        } else {
-                            Phase::Swing
-                        }
-                    };
-                    checked.push(CheckedSample {
-                        pose: *target,
-                        phases: [phase(0), phase(1)],
-                        start: q.clone(),
-                    });
-                }
-            }
-            Err(failure) => {
-                // Keep going: the hint must reach every refused sample of the plan.
-                let sole = |j: usize, i: usize| if i == 0 { plan[j].left } else { plan[j].right };
-                let standing = |j: usize, i: usize| standing_still(plan, j, i);
-                let context = SampleContext::of(k, n, dt, &sole, &standing, com_height(plan, k));
-                refused.push(RefusedSample {
-                    pose: *target,
-                    start,
-                    failure,
-                    context,
-                });
-                if refused.len() >= MAX_SCANNED {
-                    break;
-                }
-                q = match &last_solved {
-                    Some(good) => good.clone(),
-                    None => posture_guess(robot, target.com, 0.0),
-                };
-                continue;
-            }
+        // As one thread would have: scanning stops at the MAX_SCANNED-th refused sample.
+        if all.refused.len() >= MAX_SCANNED {
+            let last = all.refused[MAX_SCANNED - 1].0;
+            all.refused.truncate(MAX_SCANNED);
+            all.checked.retain(|(k, _)| *k < last);
         }
-        qs.extend_from_slice(&q);
-    }
+        all
+    };
+    let Solved {
+        qs,
+        iterations,
+        max_residual,
+        refused,
+        checked,
+    } = solved;
+    let refused: Vec<RefusedSample> = refused.into_iter().map(|(_, r)| r).collect();
+    let checked: Vec<CheckedSample> = checked.into_iter().map(|(_, c)| c).collect();
     if !refused.is_empty() {
         let why = diagnose_plan(robot, refused, &checked, STANCE_TOLERANCE, 50).map_or_else(
             || "the plan is not reachable".to_string(),
@@ -201,12 +319,14 @@ pub fn predict_momentum(
     }
     let mut data = Data::new(model);
     let mut h = vec![0.0; n * 6];
-    let mut ag = vec![0.0; 6 * nv];
     for k in 0..n {
-        centroidal_map(model, &mut data, &qs[k * nq..(k + 1) * nq], &mut ag);
-        for r in 0..6 {
-            h[k * 6 + r] = (0..nv).map(|c| ag[r * nv + c] * v[k * nv + c]).sum();
-        }
+        let hk = momentum_at(
+            model,
+            &mut data,
+            &qs[k * nq..(k + 1) * nq],
+            &v[k * nv..(k + 1) * nv],
+        );
+        h[k * 6..(k + 1) * 6].copy_from_slice(&hk.to_array());
     }
     let mut h_rate = vec![0.0; n * 6];
     for k in 0..n {
@@ -250,6 +370,10 @@ pub struct PredictionSettings {
     /// robot's general pattern answered a centimetre step of the offset with a 25 cm ZMP
     /// excursion (Talos).
     pub blend: f64,
+    /// Threads of a pass after the first (its solves are independent: each sample starts from
+    /// its own last solution); 0: one per core the machine has
+    /// (`std::thread::available_parallelism`). The result does not depend on it.
+    pub threads: usize,
 }
 
 impl Default for PredictionSettings {
@@ -259,11 +383,20 @@ impl Default for PredictionSettings {
             max_passes: 10,
             lead_in: 0.5,
             blend: 0.1,
+            threads: 0,
         }
     }
 }
 
 impl PredictionSettings {
+    /// The threads a pass runs on: `threads`, or one per core for 0.
+    pub fn workers(&self) -> usize {
+        match self.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        }
+    }
+
     /// Checks the numbers; the message names the setting.
     pub fn validate(&self) -> Result<()> {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
@@ -435,7 +568,7 @@ pub fn settle(
             pose.com.x = c[0];
             pose.com.y = c[1];
         }
-        let full = predict_momentum(robot, &path, dt, guess.as_deref())?;
+        let full = predict_momentum_on(robot, &path, dt, guess.as_deref(), settings.workers())?;
         let mut new_offset = rows(&full.zmp_offset, 2, 0, lead);
         let mut ham = rows(&full.h, 6, 3, lead);
         let mut ham_rate = rows(&full.h_rate, 6, 3, lead);

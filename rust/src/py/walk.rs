@@ -449,6 +449,7 @@ pub fn py_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     walk.set_item("prediction_passes", w.prediction.max_passes)?;
     walk.set_item("prediction_lead_in", w.prediction.lead_in)?;
     walk.set_item("prediction_blend", w.prediction.blend)?;
+    walk.set_item("prediction_threads", w.prediction.threads)?;
     walk.set_item("initial_penetration", w.initial_penetration)?;
     walk.set_item("fall_height_ratio", w.fall.height_ratio)?;
     walk.set_item("fall_tilt", w.fall.tilt)?;
@@ -503,6 +504,16 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
             }
             "prediction_lead_in" => w.prediction.lead_in = number(&key, &value)?,
             "prediction_blend" => w.prediction.blend = number(&key, &value)?,
+            "prediction_threads" => {
+                w.prediction.threads = value.extract().map_err(|_| {
+                    invalid(
+                        py,
+                        "walk setting \"prediction_threads\" must be an integer >= 0 (0: one \
+                         per core)"
+                            .into(),
+                    )
+                })?
+            }
             "initial_penetration" => w.initial_penetration = number(&key, &value)?,
             "fall_height_ratio" => w.fall.height_ratio = number(&key, &value)?,
             "fall_tilt" => w.fall.tilt = number(&key, &value)?,
@@ -535,7 +546,8 @@ pub fn walk_settings(py: Python<'_>, obj: Option<&Bound<'_, PyDict>>) -> PyResul
                     format!(
                         "unknown walk setting {other:?}; known: predicted, feedback, cutoff, \
                          single_support_only, prediction_tolerance, prediction_passes, \
-                         prediction_lead_in, prediction_blend, initial_penetration, \
+                         prediction_lead_in, prediction_blend, prediction_threads, \
+                         initial_penetration, \
                          fall_height_ratio, fall_tilt, fall_links, outside_support_limit, stepping"
                     ),
                 ))
