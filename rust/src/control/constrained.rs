@@ -26,7 +26,7 @@
 //! workspace is sized once, so a tick allocates nothing.
 
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use crate::dynamics::spatial::{Force, M3, V3};
 
@@ -109,9 +109,21 @@ pub struct ConstrainedSolve {
     hz: Mat<f64>,
     /// Zᵀ H Z (m × m).
     hr: Mat<f64>,
-    /// M_a (na × nv) and M_a Z_v (na × m).
-    ma: Mat<f64>,
-    maz: Mat<f64>,
+    /// M_a Z_v (na × m, row-major).
+    maz: Vec<f64>,
+    /// The pivot columns among the v̇ ones (p of them, ascending): Z_v's only rows that are
+    /// not rows of the identity.
+    v_pivots: Vec<usize>,
+    /// Those rows of Z, D (p × m, row-major).
+    d: Vec<f64>,
+    /// The columns of H at the v̇ pivots (nv × p).
+    h_p: Mat<f64>,
+    /// The columns of M_a at the v̇ pivots (na × p, row-major).
+    ma_p: Vec<f64>,
+    /// (H Z)'s rows at the v̇ pivots (p × m, row-major).
+    hz_p: Vec<f64>,
+    /// The weighted wrench rows of Z that are not identity rows (≤ 6k × m, row-major).
+    zf: Vec<f64>,
     hessian: Vec<f64>,
     gradient: Vec<f64>,
     rows: Vec<f64>,
@@ -140,8 +152,13 @@ impl ConstrainedSolve {
             z: vec![0.0; n_max * na],
             hz: Mat::zeros(nv, na),
             hr: Mat::zeros(na, na),
-            ma: Mat::zeros(na, nv),
-            maz: Mat::zeros(na, na),
+            maz: vec![0.0; na * na],
+            v_pivots: Vec::with_capacity(ne_max),
+            d: vec![0.0; ne_max * na],
+            h_p: Mat::zeros(nv, ne_max),
+            ma_p: vec![0.0; na * ne_max],
+            hz_p: vec![0.0; ne_max * na],
+            zf: vec![0.0; 6 * MAX_FEET * na],
             hessian: vec![0.0; na * na],
             gradient: vec![0.0; na],
             rows: vec![0.0; mi_max * na],
@@ -311,10 +328,23 @@ impl ConstrainedSolve {
                 z[self.pivots[step] * m + j] = -e[step * n + c];
             }
         }
+        // Z_v = the identity's rows at the free v̇ columns and D at the pivot ones.
+        self.v_pivots.clear();
+        for c in 0..self.nv {
+            if self.is_pivot[c] {
+                self.v_pivots.push(c);
+            }
+        }
+        for (s, &c) in self.v_pivots.iter().enumerate() {
+            self.d[s * m..(s + 1) * m].copy_from_slice(&z[c * m..(c + 1) * m]);
+        }
         Ok(())
     }
 
-    /// Zᵀ H Z with H = diag(H_task, w_f W) (into the solver's row-major Hessian).
+    /// Zᵀ H Z with H = diag(H_task, w_f W) (into the solver's row-major Hessian). Z_v's rows
+    /// at the free v̇ columns are the identity's, so H Z_v = H[:, free] + H[:, pivots] D and
+    /// Zᵀ H Z_v = (H Z_v)[free, :] + Dᵀ (H Z_v)[pivots, :]: products with the p ≤ 6k + 6
+    /// pivot rows only.
     fn reduced_hessian(
         &mut self,
         soles: &[StanceSole<'_>],
@@ -325,23 +355,52 @@ impl ConstrainedSolve {
     ) {
         let nv = self.nv;
         let m = nv - 6;
-        let zv = MatRef::from_row_major_slice(&self.z[..nv * m], nv, m);
+        let p = self.v_pivots.len();
+        let h = lin.hessian;
+        // The free columns are ascending: the first mv are v̇ ones.
+        let mv = nv - p;
+        for j in 0..m {
+            let mut col = self.hz.col_mut(j);
+            if j < mv {
+                col.copy_from(h.col(self.free[j]));
+            } else {
+                col.fill(0.0);
+            }
+        }
+        for (s, &c) in self.v_pivots.iter().enumerate() {
+            self.h_p.col_mut(s).copy_from(h.col(c));
+        }
+        let d = MatRef::from_row_major_slice(&self.d[..p * m], p, m);
         matmul(
             self.hz.as_mut(),
-            Accum::Replace,
-            lin.hessian,
-            zv,
+            Accum::Add,
+            self.h_p.as_ref().submatrix(0, 0, nv, p),
+            d,
             1.0,
             Par::Seq,
         );
+        for j in 0..m {
+            let src = self.hz.col_as_slice(j);
+            let dst = self.hr.col_as_slice_mut(j);
+            for (x, &f) in dst[..mv].iter_mut().zip(&self.free[..mv]) {
+                *x = src[f];
+            }
+            dst[mv..m].fill(0.0);
+            for (s, &c) in self.v_pivots.iter().enumerate() {
+                self.hz_p[s * m + j] = src[c];
+            }
+        }
         matmul(
             self.hr.as_mut(),
-            Accum::Replace,
-            zv.transpose(),
-            self.hz.as_ref(),
+            Accum::Add,
+            d.transpose(),
+            MatRef::from_row_major_slice(&self.hz_p[..p * m], p, m),
             1.0,
             Par::Seq,
         );
+        // The wrench term Σ_r w_r z_rᵀ z_r: a free wrench row of Z is the identity's (w_r on
+        // the diagonal), the others are stacked, scaled by √w_r, into one product.
+        let mut rows = 0;
         for (i, s) in soles.iter().enumerate().take(k) {
             let lever = s.half[0].max(1e-3);
             for r in 0..6 {
@@ -351,23 +410,47 @@ impl ConstrainedSolve {
                     limits.weight * lever
                 };
                 let w = limits.force_weight / (scale * scale);
-                let at = (nv + 6 * i + r) * m;
-                let zr = MatRef::from_row_major_slice(&self.z[at..at + m], 1, m);
-                matmul(
-                    self.hr.as_mut(),
-                    Accum::Add,
-                    zr.transpose(),
-                    zr,
-                    w,
-                    Par::Seq,
-                );
+                let c = nv + 6 * i + r;
+                if self.is_pivot[c] {
+                    let sw = w.sqrt();
+                    for (x, z) in self.zf[rows * m..(rows + 1) * m]
+                        .iter_mut()
+                        .zip(&self.z[c * m..(c + 1) * m])
+                    {
+                        *x = sw * z;
+                    }
+                    rows += 1;
+                } else {
+                    // Free columns before c: c minus the pivots before it.
+                    let j = c - self.is_pivot[..c].iter().filter(|p| **p).count();
+                    self.hr[(j, j)] += w;
+                }
             }
         }
+        if rows > 0 {
+            let zf = MatRef::from_row_major_slice(&self.zf[..rows * m], rows, m);
+            matmul(
+                self.hr.as_mut(),
+                Accum::Add,
+                zf.transpose(),
+                zf,
+                1.0,
+                Par::Seq,
+            );
+        }
         let _ = n;
+        // Row-major, symmetrised against round-off.
+        let hs = &mut self.hessian[..m * m];
+        for j in 0..m {
+            for (i, x) in self.hr.col_as_slice(j)[..m].iter().enumerate() {
+                hs[i * m + j] = *x;
+            }
+        }
         for i in 0..m {
-            for j in 0..m {
-                // Symmetrise against round-off.
-                self.hessian[i * m + j] = 0.5 * (self.hr[(i, j)] + self.hr[(j, i)]);
+            for j in 0..i {
+                let a = 0.5 * (hs[i * m + j] + hs[j * m + i]);
+                hs[i * m + j] = a;
+                hs[j * m + i] = a;
             }
         }
         self.gradient[..m].fill(0.0);
@@ -408,17 +491,25 @@ impl ConstrainedSolve {
         if !limits.torques {
             return row;
         }
+        // M_a Z_v = M_a[:, free] + M_a[:, pivots] D (as in the reduced Hessian).
+        let p = self.v_pivots.len();
+        let mv = nv - p;
         for r in 0..m {
-            for c in 0..nv {
-                self.ma[(r, c)] = lin.mass_matrix[(6 + r) * nv + c];
+            let row = &lin.mass_matrix[(6 + r) * nv..(7 + r) * nv];
+            let dst = &mut self.maz[r * m..(r + 1) * m];
+            for (x, &f) in dst[..mv].iter_mut().zip(&self.free[..mv]) {
+                *x = row[f];
+            }
+            dst[mv..].fill(0.0);
+            for (s, &c) in self.v_pivots.iter().enumerate() {
+                self.ma_p[r * p + s] = row[c];
             }
         }
-        let zv = MatRef::from_row_major_slice(&self.z[..nv * m], nv, m);
         matmul(
-            self.maz.as_mut(),
-            Accum::Replace,
-            self.ma.as_ref(),
-            zv,
+            MatMut::from_row_major_slice_mut(&mut self.maz[..m * m], m, m),
+            Accum::Add,
+            MatRef::from_row_major_slice(&self.ma_p[..m * p], m, p),
+            MatRef::from_row_major_slice(&self.d[..p * m], p, m),
             1.0,
             Par::Seq,
         );
@@ -428,9 +519,7 @@ impl ConstrainedSolve {
                 continue;
             }
             let dst = &mut self.rows[row * m..(row + 1) * m];
-            for (c, d) in dst.iter_mut().enumerate() {
-                *d = self.maz[(j, c)];
-            }
+            dst.copy_from_slice(&self.maz[j * m..(j + 1) * m]);
             for (i, s) in soles.iter().enumerate().take(k) {
                 for r in 0..6 {
                     let jac = s.jacobian[r * nv + 6 + j];

@@ -261,22 +261,20 @@ impl Qp {
         self.active.clear();
         self.u.clear();
         self.r_norm = 1.0;
-        // x = −H⁻¹ g = −J Jᵀ g.
+        // x = −H⁻¹ g = −J Jᵀ g (0 for g = 0).
         let zero_gradient = p.gradient[..n].iter().all(|g| *g == 0.0);
-        for c in 0..n {
-            if zero_gradient {
-                self.d[c] = 0.0;
-                continue;
+        self.x[..n].fill(0.0);
+        if zero_gradient {
+            self.d[..n].fill(0.0);
+        } else {
+            for c in 0..n {
+                self.d[c] = -dot(self.col(c, n), &p.gradient[..n]);
             }
-            self.d[c] = -dot(self.col(c, n), &p.gradient[..n]);
-        }
-        for i in 0..n {
-            self.x[i] = 0.0;
-        }
-        for c in 0..n {
-            let dc = self.d[c];
-            for i in 0..=c {
-                self.x[i] += self.j[c * n + i] * dc;
+            for c in 0..n {
+                let dc = self.d[c];
+                for (xi, ji) in self.x[..=c].iter_mut().zip(&self.j[c * n..c * n + c + 1]) {
+                    *xi += ji * dc;
+                }
             }
         }
         for i in 0..mi {
@@ -355,11 +353,13 @@ impl Qp {
             }
         }
         let cost = {
+            // ½ xᵀHx + gᵀx from the lower triangle: Σ_i x_i (½ H_ii x_i + Σ_{k<i} H_ik x_k + g_i).
             let x = &self.x[..n];
             let mut c = 0.0;
             for i in 0..n {
-                let hx: f64 = (0..n).map(|k| sym(p.hessian, n, i, k) * x[k]).sum();
-                c += x[i] * (0.5 * hx + p.gradient[i]);
+                let row = &p.hessian[i * n..i * n + i];
+                let off = dot(row, &x[..i]);
+                c += x[i] * (0.5 * p.hessian[i * n + i] * x[i] + off + p.gradient[i]);
             }
             c
         };
@@ -624,9 +624,26 @@ fn sym(h: &[f64], n: usize, i: usize, k: usize) -> f64 {
     }
 }
 
+/// aᵀb over the shorter length, in four interleaved partial sums (which the compiler keeps in
+/// vector registers).
 #[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
 }
 
 #[inline]
