@@ -296,16 +296,16 @@ impl ConstrainedSolve {
                 return Err(QpError::DependentEqualities { row: step });
             }
             let inv = 1.0 / e[step * n + bc];
-            for c in 0..n {
-                e[step * n + c] *= inv;
+            for x in &mut e[step * n..(step + 1) * n] {
+                *x *= inv;
             }
-            for r in 0..ne {
-                if r != step {
-                    let f = e[r * n + bc];
-                    if f != 0.0 {
-                        for c in 0..n {
-                            e[r * n + c] -= f * e[step * n + c];
-                        }
+            let (before, rest) = e[..ne * n].split_at_mut(step * n);
+            let (pivot_row, after) = rest.split_at_mut(n);
+            for row in before.chunks_exact_mut(n).chain(after.chunks_exact_mut(n)) {
+                let f = row[bc];
+                if f != 0.0 {
+                    for (x, p) in row.iter_mut().zip(pivot_row.iter()) {
+                        *x -= f * p;
                     }
                 }
             }

@@ -84,11 +84,11 @@ impl Kkt {
                 }
                 let wji = w * ji;
                 self.gradient[i] += wji * a;
-                let mut column = self.hessian.col_mut(i);
-                for (k, &jk) in row.iter().enumerate() {
-                    if jk != 0.0 {
-                        column[k] += wji * jk;
-                    }
+                // No test on jk: adding w j_i · 0 leaves an entry's value as it is, and the
+                // loop vectorizes.
+                let column = self.hessian.col_as_slice_mut(i);
+                for (h, &jk) in column.iter_mut().zip(row) {
+                    *h += wji * jk;
                 }
             }
         }
