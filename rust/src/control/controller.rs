@@ -34,7 +34,7 @@
 
 use crate::dynamics::centroidal::{centroidal_map, centroidal_map_dot_v, centroidal_momentum};
 use crate::dynamics::configuration::{checked_configuration, difference};
-use crate::dynamics::crba::crba;
+use crate::dynamics::crba::crba_world;
 use crate::dynamics::kinematics::{
     frame_classical_acceleration, frame_jacobian, frame_placement, frame_velocity, Reference,
 };
@@ -101,6 +101,8 @@ pub struct Controller {
     /// (half-length, half-width) of the soles [m].
     sole_half: [[f64; 2]; 2],
     mass_matrix: Vec<f64>,
+    /// The joints' world motion subspaces (nv), scratch of [`crba_world`].
+    subspace: Vec<Motion>,
     constrained: ConstrainedSolve,
     output: ControlOutput,
 }
@@ -204,6 +206,7 @@ impl Controller {
             effort,
             sole_half,
             mass_matrix: vec![0.0; nv * nv],
+            subspace: vec![Motion::zero(); nv],
             constrained: ConstrainedSolve::new(nv),
             output,
         })
@@ -337,7 +340,15 @@ impl Controller {
     /// The QP with the wrench cones and effort limits around the equality-constrained
     /// solution in `output` (its v̇, wrenches and τ), then τ again from the RNEA.
     fn constrain(&mut self, q: &[f64], v: &[f64], stance: [bool; 2], now: &Measured) -> Result<()> {
-        crba(&self.model, &mut self.data, q, &mut self.mass_matrix);
+        // M from the world-frame placements and subtree inertias that `measure`'s
+        // centroidal map left in `data` at this q (the RNEA since then rewrote the same
+        // placements and no subtree inertia).
+        crba_world(
+            &self.model,
+            &self.data,
+            &mut self.subspace,
+            &mut self.mass_matrix,
+        );
         let mut which = [0usize; 2];
         let mut k = 0;
         for (i, standing) in stance.iter().enumerate() {

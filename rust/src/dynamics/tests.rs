@@ -3,9 +3,10 @@
 use super::aba::aba;
 use super::centroidal::{centroidal_map, centroidal_map_dot_v, momentum_at};
 use super::configuration::{difference, integrate, random_configuration, SplitMix64};
-use super::crba::crba;
+use super::crba::{crba, crba_world};
 use super::kinematics::{frame_jacobian, frame_placement, placements, Reference};
 use super::rnea::{rnea, Gravity};
+use super::spatial::Motion;
 use super::urdf::{model_from_urdf_str, UrdfOptions};
 use super::{Data, Model};
 
@@ -113,6 +114,35 @@ fn aba_inverts_rnea_and_crba_matches_rnea() {
                     assert!((mass[r * m.nv + i] - mass[i * m.nv + r]).abs() < 1e-12);
                 }
             }
+        }
+    }
+}
+
+#[test]
+fn the_world_frame_crba_is_the_crba() {
+    for (floating, armature) in [(true, 0.0), (false, 0.0), (true, 0.3)] {
+        let mut m = tree(floating);
+        let joints: Vec<(String, f64)> = m
+            .joint_names()
+            .into_iter()
+            .enumerate()
+            .map(|(k, n)| (n, armature * (1 + k) as f64))
+            .collect();
+        m.set_armature(&joints).unwrap();
+        let mut d = Data::new(&m);
+        let mut rng = SplitMix64::new(5);
+        let (mut ag, mut subspace) = (vec![0.0; 6 * m.nv], vec![Motion::zero(); m.nv]);
+        for _ in 0..5 {
+            let q = random_configuration(&m, &mut rng);
+            let (mut mass, mut world) = (vec![0.0; m.nv * m.nv], vec![1.0; m.nv * m.nv]);
+            crba(&m, &mut d, &q, &mut mass);
+            centroidal_map(&m, &mut d, &q, &mut ag);
+            crba_world(&m, &d, &mut subspace, &mut world);
+            let scale = mass.iter().fold(0.0_f64, |s, x| s.max(x.abs()));
+            assert!(
+                max_abs_diff(&mass, &world) < 1e-13 * scale,
+                "{mass:?} vs {world:?}"
+            );
         }
     }
 }
