@@ -20,6 +20,14 @@
 //! ([`Qp::new`]); a solve allocates nothing.
 
 use std::fmt;
+use std::mem::MaybeUninit;
+
+use faer::dyn_stack::MemStack;
+use faer::linalg::cholesky::llt::factor::{
+    cholesky_in_place, cholesky_in_place_scratch, LltError, LltRegularization,
+};
+use faer::linalg::triangular_inverse::invert_lower_triangular;
+use faer::{Mat, Par};
 
 /// Why a QP has no solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -193,6 +201,11 @@ pub struct Qp {
     pub settings: QpSettings,
     /// J = L⁻ᵀ Q (n × n, column-major: column j at j·n).
     j: Vec<f64>,
+    /// H's Cholesky factor L (column-major, lower triangle) and L⁻¹.
+    chol: Mat<f64>,
+    chol_inv: Mat<f64>,
+    /// Scratch of the factorisation.
+    scratch: Vec<MaybeUninit<u8>>,
     /// R (upper triangular, column-major n × n, the first q columns in use).
     r: Vec<f64>,
     x: Vec<f64>,
@@ -217,6 +230,12 @@ impl Qp {
             mi_max,
             settings: QpSettings::default(),
             j: vec![0.0; n_max * n_max],
+            chol: Mat::zeros(n_max, n_max),
+            chol_inv: Mat::zeros(n_max, n_max),
+            scratch: {
+                let req = cholesky_in_place_scratch::<f64>(n_max, Par::Seq, Default::default());
+                vec![MaybeUninit::new(0); req.size_bytes() + req.align_bytes()]
+            },
             r: vec![0.0; n_max * n_max],
             x: vec![0.0; n_max],
             d: vec![0.0; n_max],
@@ -382,47 +401,47 @@ impl Qp {
         &self.j[c * n..(c + 1) * n]
     }
 
-    /// H = L Lᵀ (lower triangle of H), then J = L⁻ᵀ (upper triangular, column-major).
+    /// H = L Lᵀ (lower triangle of H), then J = L⁻ᵀ (upper triangular, column-major): faer's
+    /// blocked Cholesky factorisation and triangular inverse.
     fn factor(&mut self, p: &Problem<'_>) -> Result<(), QpError> {
         let n = p.n;
-        // L (row-major, lower) into r: contiguous dot products.
-        let l = &mut self.r;
-        for i in 0..n {
-            for c in 0..=i {
-                let (ri, rc) = (&l[i * n..i * n + c], &l[c * n..c * n + c]);
-                let s = sym(p.hessian, n, i, c) - dot(ri, rc);
-                if i == c {
-                    if !(s > 0.0 && s.is_finite()) {
-                        return Err(QpError::NotPositiveDefinite { column: c });
-                    }
-                    l[i * n + i] = s.sqrt();
-                } else {
-                    l[i * n + c] = s / l[c * n + c];
-                }
+        for c in 0..n {
+            let col = self.chol.col_as_slice_mut(c);
+            for (i, x) in col[c..n].iter_mut().enumerate() {
+                *x = p.hessian[(c + i) * n + c];
             }
         }
-        // L⁻¹ row by row (forward substitution on whole rows); its row c is J = L⁻ᵀ's
-        // column c.
+        let stack = MemStack::new(&mut self.scratch);
+        let none = LltRegularization {
+            dynamic_regularization_delta: 0.0,
+            dynamic_regularization_epsilon: 0.0,
+        };
+        let l = self.chol.as_mut().submatrix_mut(0, 0, n, n);
+        if let Err(LltError::NonPositivePivot { index }) =
+            cholesky_in_place(l, none, Par::Seq, stack, Default::default())
+        {
+            return Err(QpError::NotPositiveDefinite { column: index });
+        }
+        for c in 0..n {
+            let d = self.chol[(c, c)];
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(QpError::NotPositiveDefinite { column: c });
+            }
+        }
+        invert_lower_triangular(
+            self.chol_inv.as_mut().submatrix_mut(0, 0, n, n),
+            self.chol.as_ref().submatrix(0, 0, n, n),
+            Par::Seq,
+        );
+        // J's column c is L⁻¹'s row c.
         let j = &mut self.j;
         for i in 0..n {
-            let (done, rest) = j.split_at_mut(i * n);
-            let row = &mut rest[..n];
-            row.fill(0.0);
-            row[i] = 1.0;
-            for k in 0..i {
-                let coef = l[i * n + k];
-                if coef != 0.0 {
-                    for (x, y) in row[..=k].iter_mut().zip(&done[k * n..k * n + k + 1]) {
-                        *x -= coef * y;
-                    }
-                }
-            }
-            let inv = 1.0 / l[i * n + i];
-            for x in row[..=i].iter_mut() {
-                *x *= inv;
+            let col = self.chol_inv.col_as_slice(i);
+            for c in 0..n {
+                j[c * n + i] = if c >= i { col[c] } else { 0.0 };
             }
         }
-        l[..n * n].fill(0.0);
+        self.r[..n * n].fill(0.0);
         Ok(())
     }
 
@@ -611,16 +630,6 @@ fn side(p: &Problem<'_>, a: Active) -> (usize, f64, f64) {
         Active::Lower(i) => (i, 1.0, p.lower[i]),
         Active::Upper(i) => (i, -1.0, -p.upper[i]),
         Active::Equality(i) => (i, 1.0, p.eq_rhs[i]),
-    }
-}
-
-/// H(i, k) from the lower triangle of a row-major symmetric matrix.
-#[inline]
-fn sym(h: &[f64], n: usize, i: usize, k: usize) -> f64 {
-    if i >= k {
-        h[i * n + k]
-    } else {
-        h[k * n + i]
     }
 }
 
