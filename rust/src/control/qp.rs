@@ -20,6 +20,14 @@
 //! ([`Qp::new`]); a solve allocates nothing.
 
 use std::fmt;
+use std::mem::MaybeUninit;
+
+use faer::dyn_stack::MemStack;
+use faer::linalg::cholesky::llt::factor::{
+    cholesky_in_place, cholesky_in_place_scratch, LltError, LltRegularization,
+};
+use faer::linalg::triangular_inverse::invert_lower_triangular;
+use faer::{Mat, Par};
 
 /// Why a QP has no solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -193,6 +201,11 @@ pub struct Qp {
     pub settings: QpSettings,
     /// J = L⁻ᵀ Q (n × n, column-major: column j at j·n).
     j: Vec<f64>,
+    /// H's Cholesky factor L (column-major, lower triangle) and L⁻¹.
+    chol: Mat<f64>,
+    chol_inv: Mat<f64>,
+    /// Scratch of the factorisation.
+    scratch: Vec<MaybeUninit<u8>>,
     /// R (upper triangular, column-major n × n, the first q columns in use).
     r: Vec<f64>,
     x: Vec<f64>,
@@ -217,6 +230,12 @@ impl Qp {
             mi_max,
             settings: QpSettings::default(),
             j: vec![0.0; n_max * n_max],
+            chol: Mat::zeros(n_max, n_max),
+            chol_inv: Mat::zeros(n_max, n_max),
+            scratch: {
+                let req = cholesky_in_place_scratch::<f64>(n_max, Par::Seq, Default::default());
+                vec![MaybeUninit::new(0); req.size_bytes() + req.align_bytes()]
+            },
             r: vec![0.0; n_max * n_max],
             x: vec![0.0; n_max],
             d: vec![0.0; n_max],
@@ -261,22 +280,20 @@ impl Qp {
         self.active.clear();
         self.u.clear();
         self.r_norm = 1.0;
-        // x = −H⁻¹ g = −J Jᵀ g.
+        // x = −H⁻¹ g = −J Jᵀ g (0 for g = 0).
         let zero_gradient = p.gradient[..n].iter().all(|g| *g == 0.0);
-        for c in 0..n {
-            if zero_gradient {
-                self.d[c] = 0.0;
-                continue;
+        self.x[..n].fill(0.0);
+        if zero_gradient {
+            self.d[..n].fill(0.0);
+        } else {
+            for c in 0..n {
+                self.d[c] = -dot(self.col(c, n), &p.gradient[..n]);
             }
-            self.d[c] = -dot(self.col(c, n), &p.gradient[..n]);
-        }
-        for i in 0..n {
-            self.x[i] = 0.0;
-        }
-        for c in 0..n {
-            let dc = self.d[c];
-            for i in 0..=c {
-                self.x[i] += self.j[c * n + i] * dc;
+            for c in 0..n {
+                let dc = self.d[c];
+                for (xi, ji) in self.x[..=c].iter_mut().zip(&self.j[c * n..c * n + c + 1]) {
+                    *xi += ji * dc;
+                }
             }
         }
         for i in 0..mi {
@@ -355,11 +372,13 @@ impl Qp {
             }
         }
         let cost = {
+            // ½ xᵀHx + gᵀx from the lower triangle: Σ_i x_i (½ H_ii x_i + Σ_{k<i} H_ik x_k + g_i).
             let x = &self.x[..n];
             let mut c = 0.0;
             for i in 0..n {
-                let hx: f64 = (0..n).map(|k| sym(p.hessian, n, i, k) * x[k]).sum();
-                c += x[i] * (0.5 * hx + p.gradient[i]);
+                let row = &p.hessian[i * n..i * n + i];
+                let off = dot(row, &x[..i]);
+                c += x[i] * (0.5 * p.hessian[i * n + i] * x[i] + off + p.gradient[i]);
             }
             c
         };
@@ -382,47 +401,47 @@ impl Qp {
         &self.j[c * n..(c + 1) * n]
     }
 
-    /// H = L Lᵀ (lower triangle of H), then J = L⁻ᵀ (upper triangular, column-major).
+    /// H = L Lᵀ (lower triangle of H), then J = L⁻ᵀ (upper triangular, column-major): faer's
+    /// blocked Cholesky factorisation and triangular inverse.
     fn factor(&mut self, p: &Problem<'_>) -> Result<(), QpError> {
         let n = p.n;
-        // L (row-major, lower) into r: contiguous dot products.
-        let l = &mut self.r;
-        for i in 0..n {
-            for c in 0..=i {
-                let (ri, rc) = (&l[i * n..i * n + c], &l[c * n..c * n + c]);
-                let s = sym(p.hessian, n, i, c) - dot(ri, rc);
-                if i == c {
-                    if !(s > 0.0 && s.is_finite()) {
-                        return Err(QpError::NotPositiveDefinite { column: c });
-                    }
-                    l[i * n + i] = s.sqrt();
-                } else {
-                    l[i * n + c] = s / l[c * n + c];
-                }
+        for c in 0..n {
+            let col = self.chol.col_as_slice_mut(c);
+            for (i, x) in col[c..n].iter_mut().enumerate() {
+                *x = p.hessian[(c + i) * n + c];
             }
         }
-        // L⁻¹ row by row (forward substitution on whole rows); its row c is J = L⁻ᵀ's
-        // column c.
+        let stack = MemStack::new(&mut self.scratch);
+        let none = LltRegularization {
+            dynamic_regularization_delta: 0.0,
+            dynamic_regularization_epsilon: 0.0,
+        };
+        let l = self.chol.as_mut().submatrix_mut(0, 0, n, n);
+        if let Err(LltError::NonPositivePivot { index }) =
+            cholesky_in_place(l, none, Par::Seq, stack, Default::default())
+        {
+            return Err(QpError::NotPositiveDefinite { column: index });
+        }
+        for c in 0..n {
+            let d = self.chol[(c, c)];
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(QpError::NotPositiveDefinite { column: c });
+            }
+        }
+        invert_lower_triangular(
+            self.chol_inv.as_mut().submatrix_mut(0, 0, n, n),
+            self.chol.as_ref().submatrix(0, 0, n, n),
+            Par::Seq,
+        );
+        // J's column c is L⁻¹'s row c.
         let j = &mut self.j;
         for i in 0..n {
-            let (done, rest) = j.split_at_mut(i * n);
-            let row = &mut rest[..n];
-            row.fill(0.0);
-            row[i] = 1.0;
-            for k in 0..i {
-                let coef = l[i * n + k];
-                if coef != 0.0 {
-                    for (x, y) in row[..=k].iter_mut().zip(&done[k * n..k * n + k + 1]) {
-                        *x -= coef * y;
-                    }
-                }
-            }
-            let inv = 1.0 / l[i * n + i];
-            for x in row[..=i].iter_mut() {
-                *x *= inv;
+            let col = self.chol_inv.col_as_slice(i);
+            for c in 0..n {
+                j[c * n + i] = if c >= i { col[c] } else { 0.0 };
             }
         }
-        l[..n * n].fill(0.0);
+        self.r[..n * n].fill(0.0);
         Ok(())
     }
 
@@ -614,19 +633,26 @@ fn side(p: &Problem<'_>, a: Active) -> (usize, f64, f64) {
     }
 }
 
-/// H(i, k) from the lower triangle of a row-major symmetric matrix.
-#[inline]
-fn sym(h: &[f64], n: usize, i: usize, k: usize) -> f64 {
-    if i >= k {
-        h[i * n + k]
-    } else {
-        h[k * n + i]
-    }
-}
-
+/// aᵀb over the shorter length, in four interleaved partial sums (which the compiler keeps in
+/// vector registers).
 #[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
 }
 
 #[inline]
