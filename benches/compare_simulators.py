@@ -53,7 +53,7 @@ warning or a non-finite state).
 same implicit-PD set-up at 1 solver iteration, 300 settling steps then ``--callgrind-steps``
 (200), everything counted by ``valgrind --tool=callgrind``: gzmp's ``Simulator::step_pd``
 inclusive in the Rust profiling bench ``benches/sim_profile.rs`` (build it first with ``cargo
-bench --bench sim_profile --no-run``; its robots are those above, from ``benches/common``),
+bench --bench sim_profile --no-run``; found in ``$CARGO_TARGET_DIR``, else ``target/``; its robots are those above, from ``benches/common``),
 MuJoCo's ``mj_step`` inclusive in this script's own loop (``--mujoco-loop``, run under
 valgrind), both divided by the 500 steps. ``--upstream`` adds rapier's unpatched multibody.
 """
@@ -347,8 +347,9 @@ def mujoco_loop(name: str, steps: int) -> None:
 
 def sim_profile_binary() -> pathlib.Path:
     root = pathlib.Path(__file__).resolve().parent.parent
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", root / "target"))
     found = sorted(
-        (p for p in (root / "target/release/deps").glob("sim_profile-*") if p.suffix == ""),
+        (p for p in (target / "release/deps").glob("sim_profile-*") if p.suffix == ""),
         key=lambda p: p.stat().st_mtime,
     )
     if not found:
