@@ -8,7 +8,7 @@
 //!   push and the random disturbance;
 //! * `Tree` (the factorizations on the tree pattern and the sparse solves) agrees with it at the
 //!   matrix level on random trees (M, the acceleration matrix, their solves, the constraint rows
-//!   M⁻¹Jᵀ, to 1e-12 relative) and step by step from 1,000 states of a disturbed stepping motion
+//!   J and M⁻¹Jᵀ, to 1e-12 relative) and step by step from 1,000 states of a disturbed stepping motion
 //!   (Δv⁺ and contact forces to 1e-9 relative).
 //!
 //! G1 and Talos come from `example-robot-data`: missing, these tests fail (see
@@ -472,7 +472,12 @@ fn tree_matrices_and_solves_agree_with_upstream_on_random_trees() {
             assert!(r <= 1e-12, "{label}: {what} differs by {r:e}");
         }
         for (l, (rt, rd)) in t.5.iter().zip(&d.5).enumerate() {
-            assert_eq!(rt.0, rd.0, "{label}: J of link {l}");
+            // (the tree's body Jacobians shift each column by one cross product: round-off)
+            let pattern = |j: &[f64]| j.iter().map(|x| *x != 0.0).collect::<Vec<_>>();
+            let (jt, jd) = (rt.0.as_slice(), rd.0.as_slice());
+            assert_eq!(pattern(jt), pattern(jd), "{label}: J's pattern of link {l}");
+            let r = relative(jt, jd);
+            assert!(r <= 1e-12, "{label}: J of link {l} differs by {r:e}");
             let r = relative(rt.1.as_slice(), rd.1.as_slice());
             assert!(r <= 1e-12, "{label}: M⁻¹J of link {l} differs by {r:e}");
             assert!(

@@ -524,9 +524,15 @@ impl Simulator {
         let robot = &mut self.robot;
         let w = &mut robot.world;
         for h in &robot.bodies {
-            let rb = &mut w.bodies[*h];
-            rb.reset_forces(false);
-            rb.reset_torques(false);
+            // Mutable access marks the body as modified by the user (rapier's pipeline then
+            // re-examines it, ~200 instructions a body and step): only when there is something
+            // to clear (the pushes and the explicit torques of the last step).
+            let rb = &w.bodies[*h];
+            if rb.user_force() != Vector::ZERO || rb.user_torque() != Vector::ZERO {
+                let rb = &mut w.bodies[*h];
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
         }
         {
             let (bodies, mbs) = (&mut w.bodies, &mut w.multibody_joints);
