@@ -444,6 +444,18 @@ const MAX_STEP: f64 = 0.2;
 /// far below anything the momentum feels).
 const POSTURE_TOLERANCE: f64 = 1e-6;
 
+/// Joints within this of a limit are held there by the posture term [rad]: one the task step
+/// has just moved a hair off its limit would otherwise be pulled back beyond it by the posture,
+/// clamped, and so on every other iteration (a joint with its posture at a limit, e.g. Talos'
+/// grippers).
+const LIMIT_BAND: f64 = 1e-6;
+
+/// Whether the posture term leaves joint `b` (revolute) at `x` where it is.
+#[inline]
+fn held_at_limit(b: &crate::dynamics::Body, x: f64) -> bool {
+    x <= b.lower + LIMIT_BAND || x >= b.upper - LIMIT_BAND
+}
+
 /// Largest absolute entry.
 fn amax(x: &[f64]) -> f64 {
     x.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
@@ -652,7 +664,7 @@ impl StanceSolver {
         for b in &model.bodies {
             if let JointKind::Revolute { .. } = b.kind {
                 let x = q[b.idx_q];
-                if x <= b.lower || x >= b.upper {
+                if held_at_limit(b, x) {
                     limited = true;
                     self.posture_error[b.idx_v] = 0.0;
                     let c = self.slot[b.idx_v];
@@ -669,9 +681,7 @@ impl StanceSolver {
             // J Jᵀ less each zeroed column's outer product.
             self.free_normal.copy_from_slice(&self.normal[..]);
             for b in &model.bodies {
-                if matches!(b.kind, JointKind::Revolute { .. })
-                    && (q[b.idx_q] <= b.lower || q[b.idx_q] >= b.upper)
-                {
+                if matches!(b.kind, JointKind::Revolute { .. }) && held_at_limit(b, q[b.idx_q]) {
                     let c = self.slot[b.idx_v];
                     for i in 0..TASK_ROWS {
                         let ji = self.jac[i * nv + c];
