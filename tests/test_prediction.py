@@ -125,3 +125,33 @@ def test_bad_arguments(robot: gzmp.Robot, model: gzmp.Model, walk: tuple) -> Non
     fixed = gzmp.Model.from_urdf(gzmp.robots.urdf_path("biped12"), floating_base=False)
     with pytest.raises(gzmp.InvalidArgumentError, match="floating"):
         gzmp.Robot(fixed, left_foot="l_sole", right_foot="r_sole", sole_size=(0.14, 0.08))
+
+
+def test_the_passes_on_several_threads_give_the_same_prediction_bit_for_bit(
+    robot: gzmp.Robot,
+) -> None:
+    """The solves of a pass after the first are independent (each sample from its own last
+    solution): split over threads they give the same numbers; a bad thread count is refused."""
+    plan = gzmp.FootstepPlan()
+    zmp_ref, feet = plan.zmp_reference(DT), plan.swing_trajectories(DT)
+    known = {}
+    for threads in (1, 2, 3):
+        gen = gzmp.Generator("general", dt=DT, com_height=Z_C, mass=M)
+        walker = gzmp.Walker.from_arrays(
+            robot, gen, zmp_ref, feet.left, feet.right, Z_C, dt=DT,
+            settings={"predicted": True, "prediction_threads": threads},
+        )  # fmt: skip
+        assert walker.prediction["passes"] >= 2
+        known[threads] = walker.known_momentum
+    for threads in (2, 3):
+        for key in known[1]:
+            np.testing.assert_array_equal(known[threads][key], known[1][key], err_msg=key)
+    gen = gzmp.Generator("general", dt=DT, com_height=Z_C, mass=M)
+    for bad in (-1, 1.5, "two"):
+        with pytest.raises(gzmp.InvalidArgumentError, match="prediction_threads"):
+            gzmp.Walker.from_arrays(
+                robot, gen, zmp_ref, feet.left, feet.right, Z_C, dt=DT,
+                settings={"predicted": True, "prediction_threads": bad},
+            )  # fmt: skip
+    with pytest.raises(ValueError, match="prediction_threads"):
+        gzmp.config.from_dict({"walk": {"prediction_threads": -2}})
