@@ -53,9 +53,10 @@ warning or a non-finite state).
 same implicit-PD set-up at 1 solver iteration, 300 settling steps then ``--callgrind-steps``
 (200), everything counted by ``valgrind --tool=callgrind``: gzmp's ``Simulator::step_pd``
 inclusive in the Rust profiling bench ``benches/sim_profile.rs`` (build it first with ``cargo
-bench --bench sim_profile --no-run``; found in ``$CARGO_TARGET_DIR``, else ``target/``; its robots are those above, from ``benches/common``),
-MuJoCo's ``mj_step`` inclusive in this script's own loop (``--mujoco-loop``, run under
-valgrind), both divided by the 500 steps. ``--upstream`` adds rapier's unpatched multibody.
+bench --bench sim_profile --no-run``; found in ``$CARGO_TARGET_DIR``, else ``target/``; its
+robots are those above, from ``benches/common``), MuJoCo's ``mj_step`` inclusive in this
+script's own loop (``--mujoco-loop``, run under valgrind), both divided by the 500 steps.
+``--upstream`` adds rapier's unpatched multibody.
 """
 
 from __future__ import annotations

@@ -1203,8 +1203,9 @@ class Walker:
         :func:`controller_defaults`; ``settings``: the walk's keys of ``defaults()["walk"]``
         (``predicted``, ``feedback``, ``cutoff``, ``single_support_only``,
         ``prediction_passes``, ``prediction_tolerance``, ``prediction_lead_in``,
-        ``prediction_blend``, ``prediction_threads``, ``initial_penetration``, ``fall_height_ratio``, ``fall_tilt``,
-        ``outside_support_limit``); ``plan``: the plan object the arrays come from (kept)."""
+        ``prediction_blend``, ``prediction_threads``, ``initial_penetration``,
+        ``fall_height_ratio``, ``fall_tilt``, ``outside_support_limit``); ``plan``: the plan
+        object the arrays come from (kept)."""
     def initial_configuration(self) -> _F64:
         """The standing configuration (nq,) at the plan's start: soles on the ground, COM over
         the first ZMP reference, base upright."""
