@@ -1,4 +1,5 @@
-//! The controller ticks timed by `benches/tick_min.rs` and counted by `benches/tick_count.rs`.
+//! The controller ticks timed by `benches/tick_min.rs` and `benches/control.rs` (criterion) and
+//! counted by `benches/tick_count.rs`.
 use gzmp::control::{FootTarget, Targets};
 use gzmp::dynamics::centroidal::com_at;
 use gzmp::dynamics::kinematics::{frame_placement, placements};
