@@ -8,11 +8,13 @@
 //! * [`simulator`]: stepping, reading and writing the state.
 //! * [`contacts`]: contact wrenches and centres of pressure from the solver's impulses.
 //! * [`disturbance`]: pushes and the random disturbance.
+//! * [`ground`]: the ground's contact manifolds without allocation (a query dispatcher).
 //! * [`convert`]: nalgebra ↔ glam.
 
 pub mod contacts;
 pub mod convert;
 pub mod disturbance;
+pub mod ground;
 pub mod simulator;
 pub mod world;
 

@@ -427,6 +427,7 @@ impl Simulator {
             ));
         }
         self.pushes.push(push);
+        self.reserve_forces();
         Ok(())
     }
 
@@ -453,7 +454,15 @@ impl Simulator {
             }
         }
         self.random = d;
+        self.reserve_forces();
         Ok(())
+    }
+
+    /// Room in `self.forces` for every push and the random disturbance at once, so that a
+    /// step never grows it (no allocation per step).
+    fn reserve_forces(&mut self) {
+        let most = self.pushes.len() + usize::from(self.random.is_some());
+        self.forces.reserve(most.saturating_sub(self.forces.len()));
     }
 
     /// Removes every push and the random disturbance.

@@ -323,6 +323,13 @@ pub fn build(model: &Model, settings: &SimSettings) -> Result<RobotWorld> {
         ));
     }
     let mut world = PhysicsWorld::new();
+    // The ground–foot manifolds without parry's per-step reallocation (see `ground`).
+    {
+        use rapier3d_f64::parry::query::{DefaultQueryDispatcher, QueryDispatcher};
+        world.narrow_phase = NarrowPhase::with_query_dispatcher(
+            super::ground::GroundDispatcher.chain(DefaultQueryDispatcher),
+        );
+    }
     world.gravity = to_glam(&settings.gravity);
     let params = &mut world.integration_parameters;
     params.dt = settings.dt;
