@@ -361,10 +361,12 @@ fn the_ground_dispatcher_changes_no_number() {
                     ..Default::default()
                 };
                 let mut sim = Simulator::new(&robot.model, settings).expect("simulator");
+                // (`reset` builds the world anew: swap the narrow phase after it, before the
+                // first step has found a pair)
+                sim.reset(&robot.q0, None).expect("reset");
                 if parrys {
                     sim.rapier_mut().world.narrow_phase = NarrowPhase::new();
                 }
-                sim.reset(&robot.q0, None).expect("reset");
                 let weight = robot.model.mass() * gzmp::dynamics::STANDARD_GRAVITY;
                 for (body, force, start) in [
                     (0, V3::new(0.0, 0.6 * weight, 0.0), 0.07),
