@@ -659,40 +659,34 @@ impl StanceSolver {
         let nv = model.nv;
         difference(model, q, &self.posture, &mut self.posture_error);
         self.posture_error[..6].fill(0.0);
+        // The joints held at a limit: their columns zeroed in J and their outer products taken
+        // off J Jᵀ.
         let mut limited = false;
         self.free_jac.copy_from_slice(&self.jac);
         for b in &model.bodies {
-            if let JointKind::Revolute { .. } = b.kind {
-                let x = q[b.idx_q];
-                if held_at_limit(b, x) {
-                    limited = true;
-                    self.posture_error[b.idx_v] = 0.0;
-                    let c = self.slot[b.idx_v];
-                    for r in 0..TASK_ROWS {
-                        self.free_jac[r * nv + c] = 0.0;
+            if !(matches!(b.kind, JointKind::Revolute { .. }) && held_at_limit(b, q[b.idx_q])) {
+                continue;
+            }
+            if !limited {
+                self.free_normal.copy_from_slice(&self.normal[..]);
+                limited = true;
+            }
+            self.posture_error[b.idx_v] = 0.0;
+            let c = self.slot[b.idx_v];
+            for i in 0..TASK_ROWS {
+                let ji = self.jac[i * nv + c];
+                if ji != 0.0 {
+                    for j in 0..=i {
+                        self.free_normal[i * TASK_ROWS + j] -= ji * self.jac[j * nv + c];
                     }
                 }
+                self.free_jac[i * nv + c] = 0.0;
             }
         }
         for (d, &c) in self.slot.iter().enumerate() {
             self.posture_p[c] = self.posture_error[d];
         }
         let (jac, normal) = if limited {
-            // J Jᵀ less each zeroed column's outer product.
-            self.free_normal.copy_from_slice(&self.normal[..]);
-            for b in &model.bodies {
-                if matches!(b.kind, JointKind::Revolute { .. }) && held_at_limit(b, q[b.idx_q]) {
-                    let c = self.slot[b.idx_v];
-                    for i in 0..TASK_ROWS {
-                        let ji = self.jac[i * nv + c];
-                        if ji != 0.0 {
-                            for j in 0..=i {
-                                self.free_normal[i * TASK_ROWS + j] -= ji * self.jac[j * nv + c];
-                            }
-                        }
-                    }
-                }
-            }
             (&self.free_jac, &self.free_normal)
         } else {
             (&self.jac, &self.normal)
