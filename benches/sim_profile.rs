@@ -15,7 +15,7 @@ mod common;
 use std::hint::black_box;
 
 use common::sim_robots;
-use gzmp::sim::{Collisions, JointPd, SimSettings, Simulator};
+use gzmp::sim::{Collisions, SimSettings, Simulator};
 use rapier3d_f64::dynamics::MultibodyReference;
 
 fn main() {
@@ -50,14 +50,8 @@ fn main() {
         .get_multibody_mut(world.multibody)
         .expect("multibody")
         .set_reference(reference);
-    let target = robot.q0[7..].to_vec();
-    let zeros = vec![0.0; target.len()];
-    let pd = JointPd {
-        q_target: Some(&target),
-        v_target: None,
-        kp: &robot.kp,
-        kd: &robot.kd,
-    };
+    let zeros = robot.no_torques();
+    let pd = robot.holding_pd();
     for _ in 0..300 {
         sim.step_pd(&zeros, &pd).expect("step");
     }

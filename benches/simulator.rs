@@ -15,7 +15,7 @@ use std::hint::black_box;
 
 use common::{biped, sim_robots, standing_pose};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use gzmp::sim::{Collisions, JointPd, SimSettings, Simulator};
+use gzmp::sim::{Collisions, SimSettings, Simulator};
 use rapier3d_f64::dynamics::MultibodyReference;
 
 fn implicit(c: &mut Criterion) {
@@ -46,14 +46,8 @@ fn implicit_with(c: &mut Criterion, name: &str, reference: MultibodyReference) {
                 .get_multibody_mut(world.multibody)
                 .expect("multibody")
                 .set_reference(reference);
-            let target = robot.q0[7..].to_vec();
-            let zeros = vec![0.0; target.len()];
-            let pd = JointPd {
-                q_target: Some(&target),
-                v_target: None,
-                kp: &robot.kp,
-                kd: &robot.kd,
-            };
+            let zeros = robot.no_torques();
+            let pd = robot.holding_pd();
             // Settle first so that the bench measures a steady double support.
             for _ in 0..300 {
                 sim.step_pd(&zeros, &pd).expect("step");

@@ -93,6 +93,21 @@ pub struct SimRobot {
 }
 
 impl SimRobot {
+    /// The implicit joint PD that holds the standing joints of `q0` with the bench gains.
+    pub fn holding_pd(&self) -> gzmp::sim::JointPd<'_> {
+        gzmp::sim::JointPd {
+            q_target: Some(&self.q0[7..]),
+            v_target: None,
+            kp: &self.kp,
+            kd: &self.kd,
+        }
+    }
+
+    /// Zero feed-forward joint torques, one per actuated joint.
+    pub fn no_torques(&self) -> Vec<f64> {
+        vec![0.0; self.kp.len()]
+    }
+
     fn new(name: &'static str, model: Model, feet: Vec<gzmp::sim::Foot>, q0: Vec<f64>) -> Self {
         let kp: Vec<f64> = model.bodies[1..].iter().map(|b| 10.0 * b.effort).collect();
         let kd = kp.iter().map(|k| 0.025 * k).collect();

@@ -160,7 +160,7 @@ fn simulator_allocations(
     reference: rapier3d_f64::dynamics::MultibodyReference,
 ) -> [usize; 2] {
     use gzmp::dynamics::spatial::V3;
-    use gzmp::sim::{JointPd, Push, SimSettings, Simulator};
+    use gzmp::sim::{Push, SimSettings, Simulator};
     let trace = std::env::var("GZMP_ALLOC_BACKTRACE").as_deref() == Ok("1");
     let settings = SimSettings {
         iterations,
@@ -178,14 +178,8 @@ fn simulator_allocations(
         .get_multibody_mut(world.multibody)
         .expect("multibody")
         .set_reference(reference);
-    let target = robot.q0[7..].to_vec();
-    let zeros = vec![0.0; target.len()];
-    let pd = JointPd {
-        q_target: Some(&target),
-        v_target: None,
-        kp: &robot.kp,
-        kd: &robot.kd,
-    };
+    let zeros = robot.no_torques();
+    let pd = robot.holding_pd();
     let weight = robot.model.mass() * gzmp::dynamics::STANDARD_GRAVITY;
     let foot_body = |k: usize| {
         let f = robot
@@ -349,7 +343,7 @@ fn upstreams_multibody_allocates_per_step() {
 #[test]
 fn the_ground_dispatcher_changes_no_number() {
     use gzmp::dynamics::spatial::V3;
-    use gzmp::sim::{Collisions, JointPd, Push, SimSettings, Simulator};
+    use gzmp::sim::{Collisions, Push, SimSettings, Simulator};
     use rapier3d_f64::geometry::NarrowPhase;
     for robot in common::sim_robots_required() {
         for iterations in [1, 4] {
@@ -381,14 +375,8 @@ fn the_ground_dispatcher_changes_no_number() {
                     };
                     sim.add_push(push).expect("push");
                 }
-                let target = robot.q0[7..].to_vec();
-                let zeros = vec![0.0; target.len()];
-                let pd = JointPd {
-                    q_target: Some(&target),
-                    v_target: None,
-                    kp: &robot.kp,
-                    kd: &robot.kd,
-                };
+                let zeros = robot.no_torques();
+                let pd = robot.holding_pd();
                 let mut trace = Vec::new();
                 for _ in 0..450 {
                     sim.step_pd(&zeros, &pd).expect("step");

@@ -92,14 +92,8 @@ fn standing_run(robot: &SimRobot, iterations: usize, reference: MultibodyReferen
     .expect("disturbance");
     sim.reset(&robot.q0, None).expect("reset");
     set_reference(&mut sim, reference);
-    let target = robot.q0[7..].to_vec();
-    let zeros = vec![0.0; target.len()];
-    let pd = JointPd {
-        q_target: Some(&target),
-        v_target: None,
-        kp: &robot.kp,
-        kd: &robot.kd,
-    };
+    let zeros = robot.no_torques();
+    let pd = robot.holding_pd();
     (0..5000)
         .map(|_| {
             sim.step_pd(&zeros, &pd).expect("step");
@@ -215,14 +209,8 @@ fn stepping_states(robot: &SimRobot, n: usize) -> Vec<(Vec<f64>, Vec<f64>)> {
 fn tree_factorizations_agree_with_upstream_step_by_step() {
     for robot in sim_robots_required() {
         let states = stepping_states(&robot, 1000);
-        let target = robot.q0[7..].to_vec();
-        let zeros = vec![0.0; target.len()];
-        let pd = JointPd {
-            q_target: Some(&target),
-            v_target: None,
-            kp: &robot.kp,
-            kd: &robot.kd,
-        };
+        let zeros = robot.no_torques();
+        let pd = robot.holding_pd();
         let mut sims = [simulator(&robot, 1), simulator(&robot, 1)];
         let (mut worst_dv, mut worst_f, mut in_contact, mut moving) = (0.0f64, 0.0f64, 0, 0);
         for (q, v) in &states {
