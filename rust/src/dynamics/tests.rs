@@ -73,17 +73,23 @@ fn structure_and_sizes() {
     assert_eq!((fixed.nq, fixed.nv), (5, 4));
 }
 
+/// [`tree`] with an armature of `armature` × (1 + k) on its k-th joint [kg·m²].
+fn tree_with_armature(floating: bool, armature: f64) -> Model {
+    let mut m = tree(floating);
+    let joints: Vec<(String, f64)> = m
+        .joint_names()
+        .into_iter()
+        .enumerate()
+        .map(|(k, n)| (n, armature * (1 + k) as f64))
+        .collect();
+    m.set_armature(&joints).unwrap();
+    m
+}
+
 #[test]
 fn aba_inverts_rnea_and_crba_matches_rnea() {
     for (floating, armature) in [(true, 0.0), (false, 0.0), (true, 0.3), (false, 0.05)] {
-        let mut m = tree(floating);
-        let joints: Vec<(String, f64)> = m
-            .joint_names()
-            .into_iter()
-            .enumerate()
-            .map(|(k, n)| (n, armature * (1 + k) as f64))
-            .collect();
-        m.set_armature(&joints).unwrap();
+        let m = tree_with_armature(floating, armature);
         let mut d = Data::new(&m);
         let mut rng = SplitMix64::new(3);
         for _ in 0..5 {
@@ -143,14 +149,7 @@ fn the_com_jacobian_is_the_centroidal_maps_linear_rows_over_the_mass() {
 #[test]
 fn the_world_frame_crba_is_the_crba() {
     for (floating, armature) in [(true, 0.0), (false, 0.0), (true, 0.3)] {
-        let mut m = tree(floating);
-        let joints: Vec<(String, f64)> = m
-            .joint_names()
-            .into_iter()
-            .enumerate()
-            .map(|(k, n)| (n, armature * (1 + k) as f64))
-            .collect();
-        m.set_armature(&joints).unwrap();
+        let m = tree_with_armature(floating, armature);
         let mut d = Data::new(&m);
         let mut rng = SplitMix64::new(5);
         let (mut ag, mut subspace) = (vec![0.0; 6 * m.nv], vec![Motion::zero(); m.nv]);
